@@ -73,8 +73,8 @@ def test_streamed_result_equals_the_in_memory_one_and_round_trips(tmp_path):
 
     import mtbsim
 
-    sc = mtbsim.load_scenario("msr1-wall", **{"simulation.duration": 2.0,
-                                              "simulation.output_interval": 2e-4})
+    sc = mtbsim.load_scenario("msr1-wall", **{"simulation.duration": 2.5,
+                                              "simulation.output_interval": 2.5e-4})
     memory = mtbsim.simulate(sc)
     streamed = mtbsim.simulate(sc, stream_to=tmp_path / "s.nc")
     assert memory.dataset.sizes["time"] == 10001

@@ -88,7 +88,7 @@ def test_latched_pwm_runs_and_tracks():
         ({"control.pwm_frequency": "5 m"}, "control.pwm_frequency", "length"),
         ({"control.colour": 1}, "control.colour", "unknown key"),
         ({"arm.motor.resistance": 0.0}, "arm.motor.resistance", "greater than 0"),
-        ({"control.sample_time": 3e-5}, "", "whole multiple"),
+        ({"control.sample_time": 3e-5}, "simulation.dt", "whole multiple"),
     ],
 )
 def test_bad_closed_loop_input_names_the_key(overrides, key, words):

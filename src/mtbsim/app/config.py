@@ -5,16 +5,22 @@ key, so the CLI can print one line and exit with status 2.
 """
 
 import copy
+import re
 import tomllib
+import typing
 from importlib import resources
 from pathlib import Path
 
 import tomli_w
-from pydantic import ValidationError
+from pydantic import BaseModel, ValidationError
 
 from mtbsim.model.arm_params import GAIN_SETS, Gains
 from mtbsim.model.scenario import Scenario
 from mtbsim.model.species import SPECIES
+
+SPECIES_VALUES = "species_values"
+"""Sub-table of ``[swimmer]`` in a resolved file: the named species' values, checked
+against the species when the file is loaded again."""
 
 
 class ConfigError(ValueError):
@@ -69,26 +75,98 @@ def parse_assignment(text: str) -> tuple[str, object]:
 
 
 def _apply_species(tree: dict) -> None:
+    """Fill the swimmer table with its species' values (keys given win).
+
+    A resolved file (:func:`scenario_to_toml`) keeps the species' values in
+    ``[swimmer.species_values]``; they must be those of the named species, so that
+    changing ``species`` in such a file cannot silently keep the other species' values.
+    """
     swimmer = tree.get("swimmer")
     if not isinstance(swimmer, dict):
         raise ConfigError("swimmer: missing table [swimmer]")
+    swimmer = dict(swimmer)
     species = swimmer.get("species", "custom")
+    recorded = swimmer.pop(SPECIES_VALUES, None)
     if species == "custom":
+        if recorded is not None:
+            raise ConfigError(f"swimmer.{SPECIES_VALUES}: only with a named species; "
+                              "move the values into [swimmer]")
         return
     if species not in SPECIES:
         raise ConfigError(f"swimmer.species: unknown species {species!r} "
                           f"(known: {', '.join(SPECIES)}, custom)")
-    tree["swimmer"] = {**SPECIES[species], **swimmer}
+    defaults = SPECIES[species]
+    if recorded is not None:
+        if not isinstance(recorded, dict):
+            raise ConfigError(f"swimmer.{SPECIES_VALUES}: expected a table")
+        for key, value in recorded.items():
+            if key not in swimmer and (key not in defaults or value != defaults[key]):
+                raise ConfigError(
+                    f"swimmer.{SPECIES_VALUES}.{key}: {value!r} is not the value of species "
+                    f"{species!r} ({defaults.get(key, 'no such key')!r}): the file was "
+                    f"resolved for another species; delete [swimmer.{SPECIES_VALUES}] to "
+                    f"take the values of {species!r}, or set the key in [swimmer] to keep "
+                    "it")
+    tree["swimmer"] = {**defaults, **swimmer}
+
+
+def _record_classes(annotation) -> list[type[BaseModel]]:
+    """The record classes an annotation can hold (through Annotated, unions, None)."""
+    if isinstance(annotation, type) and issubclass(annotation, BaseModel):
+        return [annotation]
+    found = []
+    for arg in typing.get_args(annotation):
+        found += _record_classes(arg)
+    return found
+
+
+def _resolve(loc) -> tuple[list[str], type[BaseModel] | None]:
+    """The displayed key of a pydantic error location (without the tags of
+    discriminated unions) and the record class found there (None: not a record)."""
+    model, union, shown = Scenario, None, []
+    for part in loc:
+        if isinstance(part, str) and part.startswith(("function-", "tagged")):
+            continue
+        if union is not None:
+            tagged = [c for c in union if c.model_fields.get("kind") is not None
+                      and typing.get_args(c.model_fields["kind"].annotation) == (part,)]
+            union = None
+            if tagged:
+                model = tagged[0]
+                continue
+        shown.append(str(part))
+        if model is None or part not in model.model_fields:
+            model = None
+            continue
+        classes = _record_classes(model.model_fields[part].annotation)
+        model, union = (classes[0], None) if len(classes) == 1 else (None, classes or None)
+    return shown, model
 
 
 def _message(exc: ValidationError) -> str:
     err = exc.errors()[0]
-    loc = ".".join(str(p) for p in err["loc"] if not str(p).startswith(("function-", "tagged")))
+    shown, model = _resolve(err["loc"])
     msg = err["msg"].removeprefix("Value error, ")
     if err["type"] == "extra_forbidden":
+        parent = _resolve(err["loc"][:-1])[1]
         msg = "unknown key"
+        if parent is not None:
+            kind = parent.model_fields.get("kind")
+            of_kind = (f" for kind {typing.get_args(kind.annotation)[0]!r}"
+                       if kind is not None else "")
+            msg += f"{of_kind} (valid: {', '.join(parent.model_fields)})"
     elif err["type"] == "missing":
         msg = "missing required key"
+    elif err["type"] == "union_tag_invalid":
+        shown.append("kind")
+        msg = f"unknown kind {err['ctx']['tag']!r} (valid: {err['ctx']['expected_tags']})"
+    else:
+        # a record's own check may name one of its keys first: "duration: ..."
+        named = re.match(r"([A-Za-z_]\w*): ", msg)
+        if named and model is not None and named.group(1) in model.model_fields:
+            shown.append(named.group(1))
+            msg = msg[named.end():]
+    loc = ".".join(shown)
     return f"{loc}: {msg}" if loc else msg
 
 
@@ -136,5 +214,17 @@ def load_scenario(name_or_path: str | Path, **overrides) -> Scenario:
 
 
 def scenario_to_toml(scenario: Scenario) -> str:
-    """The resolved scenario (all values in SI) as TOML text, loadable again."""
-    return tomli_w.dumps(scenario.model_dump(mode="json", exclude_none=True))
+    """The resolved scenario (all values in SI) as TOML text, loadable again.
+
+    With a named species, the swimmer values equal to the species' go to
+    ``[swimmer.species_values]`` (checked on loading, see :func:`_apply_species`);
+    ``[swimmer]`` keeps the others, which override the species.
+    """
+    tree = scenario.model_dump(mode="json", exclude_none=True)
+    swimmer = tree["swimmer"]
+    defaults = SPECIES.get(swimmer["species"], {})
+    same = {k: swimmer.pop(k) for k in list(swimmer) if k in defaults
+            and swimmer[k] == defaults[k]}
+    if same:
+        swimmer[SPECIES_VALUES] = same
+    return tomli_w.dumps(tree)

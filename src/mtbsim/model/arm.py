@@ -11,7 +11,14 @@ from mtbsim.control.reference import (
     step_reference,
     table_reference,
 )
-from mtbsim.model.arm_params import Arm, Control, Reference
+from mtbsim.model.arm_params import (
+    Arm,
+    Control,
+    RampReference,
+    Reference,
+    SineReference,
+    StepReference,
+)
 from mtbsim.physics.dh import (
     PRISMATIC,
     REVOLUTE,
@@ -76,12 +83,12 @@ class ArmConsts(NamedTuple):
 
 
 def reference_of(ref: Reference):
-    """The compiled reference profile of a :class:`Reference` record."""
-    if ref.kind == "sine":
+    """The compiled reference profile of a reference record (one class per kind)."""
+    if isinstance(ref, SineReference):
         return sine_reference(ref.amplitude, ref.frequency, ref.phase, ref.offset)
-    if ref.kind == "step":
+    if isinstance(ref, StepReference):
         return step_reference(ref.time, ref.value)
-    if ref.kind == "ramp":
+    if isinstance(ref, RampReference):
         return ramp_reference(ref.time, ref.rate, 0.0, ref.final)
     return table_reference(np.array(ref.times), np.array(ref.angles))
 

@@ -4,13 +4,13 @@ Every default names its source (the paper, NOTES.md, the maxon catalogue) or say
 "estimate". SI units throughout.
 """
 
-from typing import Literal
+from typing import Annotated, Literal
 
-from pydantic import field_validator, model_validator
+from pydantic import Discriminator, Tag, model_validator
 
 from mtbsim.control.cascade import GAIN_NAMES, PAPER_GAINS_I, PAPER_GAINS_II
 from mtbsim.model.field_params import Magnet
-from mtbsim.model.records import Quantity, Record
+from mtbsim.model.records import NonNegative, Number, Positive, Quantity, Record
 
 GAIN_SETS = {"paper-i": PAPER_GAINS_I, "paper-ii": PAPER_GAINS_II}
 """The two printed gain sets of the paper (Section III)."""
@@ -30,8 +30,8 @@ class Motor(Record):
     constant is K_b = 1 / (2 pi k_n) V s/rad."""
     rotor_inertia: Quantity("moment_of_inertia", gt=0) = 135e-7
     """Rotor inertia, kg m^2 (maxon catalogue: 135 g cm^2)."""
-    gear_ratio: float = 66.0
-    """Gear reduction r (paper: 1:66)."""
+    gear_ratio: Positive = 66.0
+    """Gear reduction r, > 0 (paper: 1:66)."""
 
     @property
     def back_emf_constant(self) -> float:
@@ -45,10 +45,10 @@ class Limits(Record):
     enabled: bool = True
     youngs_modulus: Quantity("pressure", gt=0) = 68.9e9
     """E of the aluminium links and gears, Pa (NOTES)."""
-    poisson_ratio: float = 0.33
-    """nu of aluminium (NOTES)."""
-    damping_ratio: float = 2.0
-    """xi of the overdamped contact (paper: xi = 2)."""
+    poisson_ratio: Number(ge=0, lt=0.5) = 0.33
+    """nu of aluminium, in [0, 0.5) (NOTES)."""
+    damping_ratio: Positive = 2.0
+    """xi of the overdamped contact, > 0 (paper: xi = 2)."""
     lead_distance: Quantity("length", ge=0) = 0.0
     """Allowed lead of the prismatic joints past the swimmer's coordinate, m
     (0: the literal reading of eqs. 10-11)."""
@@ -66,14 +66,6 @@ class Limits(Record):
     0 is the literal reading of eq. (12), which deadlocks the heading loop (NOTES,
     docs/model.md); the default 5 deg is an estimate (see docs/model.md)."""
 
-    @model_validator(mode="after")
-    def _check(self):
-        if not 0.0 <= self.poisson_ratio < 0.5:
-            raise ValueError("poisson_ratio must be in [0, 0.5)")
-        if self.damping_ratio <= 0.0:
-            raise ValueError("damping_ratio must be positive")
-        return self
-
 
 class Arm(Record):
     """The PPR arm of Table I carrying the magnet."""
@@ -88,9 +80,12 @@ class Arm(Record):
     kappa: Quantity("length", gt=0) = 0.02
     """Linear-to-angular conversion of the prismatic drives d = kappa theta, m
     (paper: 2 cm)."""
-    rotor_inertia: bool = False
-    """Include the motors' rotor inertia (reflected through the gears) in D; the
-    paper leaves it out (False reproduces the paper)."""
+    rotor_inertia: bool = True
+    """Include the motors' rotor inertia (reflected through the gears) in D. The
+    paper leaves it out; without it the yaw joint is a nearly undamped 10 kHz
+    resonance that the 5 kHz PWM drive sampled at 20 kHz cannot control
+    (docs/reproduction.md), so the sound default is True; False is the paper's literal
+    model (preset ``paper-i-literal``)."""
     motor: Motor = Motor()
     limits: Limits = Limits()
     magnet: Magnet = Magnet()
@@ -104,17 +99,17 @@ class Gains(Record):
     order, or the name of a printed set ("paper-i", "paper-ii").
     """
 
-    K_p31: float
-    K_p32: float
-    K_ia32: float
-    K_p33: float
-    K_ia33: float
-    K_px: float
-    K_iax: float
-    K_py: float
-    K_iay: float
-    K_dx: float
-    K_dy: float
+    K_p31: NonNegative
+    K_p32: NonNegative
+    K_ia32: NonNegative
+    K_p33: NonNegative
+    K_ia33: NonNegative
+    K_px: NonNegative
+    K_iax: NonNegative
+    K_py: NonNegative
+    K_iay: NonNegative
+    K_dx: NonNegative
+    K_dy: NonNegative
 
     @model_validator(mode="before")
     @classmethod
@@ -131,64 +126,101 @@ class Gains(Record):
             value = dict(zip(names, value, strict=True))
         return value
 
-    @model_validator(mode="after")
-    def _check(self):
-        for name, value in self:
-            if not value >= 0.0 or value == float("inf"):
-                raise ValueError(f"{name} must be a finite number >= 0")
-        return self
-
     def as_tuple(self) -> tuple[float, ...]:
         """The coefficients in the order of ``mtbsim.control.cascade.GAIN_NAMES``."""
         return tuple(getattr(self, n) for n in type(self).model_fields)
 
 
-class Reference(Record):
-    """Heading reference theta_ref(t) of the yaw cascade."""
+class SineReference(Record):
+    """Heading reference ``offset + amplitude sin(2 pi frequency t + phase)``; the
+    default is the paper's ``(pi/36) sin(0.5 pi t)``."""
 
-    kind: Literal["sine", "step", "ramp", "table"] = "sine"
+    kind: Literal["sine"] = "sine"
     amplitude: Quantity("angle") = 0.08726646259971647
-    """sine: amplitude, rad (paper: pi/36)."""
+    """Amplitude, rad (paper: pi/36)."""
     frequency: Quantity("frequency", ge=0) = 0.25
-    """sine: frequency, Hz (paper: sin(0.5 pi t), i.e. 0.25 Hz)."""
+    """Frequency, Hz (paper: sin(0.5 pi t), i.e. 0.25 Hz)."""
     phase: Quantity("angle") = 0.0
-    """sine: phase, rad."""
+    """Phase, rad."""
     offset: Quantity("angle") = 0.0
-    """sine: offset, rad."""
+    """Offset, rad."""
+
+
+class StepReference(Record):
+    """Heading reference 0 before ``time``, ``value`` from then on."""
+
+    kind: Literal["step"] = "step"
     time: Quantity("time", ge=0) = 0.0
-    """step: switching time, s; ramp: start time, s."""
+    """Switching time, s."""
     value: Quantity("angle") = 0.0
-    """step: angle after the step, rad."""
+    """Angle after the step, rad."""
+
+
+class RampReference(Record):
+    """Heading reference 0 until ``time``, then growing at ``rate`` up to ``final``."""
+
+    kind: Literal["ramp"] = "ramp"
+    time: Quantity("time", ge=0) = 0.0
+    """Start time, s."""
     rate: Quantity("angular_rate") = 0.0
-    """ramp: rate, rad/s."""
+    """Rate, rad/s."""
     final: Quantity("angle") | None = None
-    """ramp: angle at which the ramp holds, rad (none: unbounded)."""
-    times: tuple[Quantity("time", ge=0), ...] = ()
-    """table: strictly increasing times, s."""
-    angles: tuple[Quantity("angle"), ...] = ()
-    """table: angles at ``times``, rad."""
+    """Angle at which the ramp holds, rad (none: unbounded); it must lie in the
+    ramp's direction from 0."""
 
     @model_validator(mode="after")
     def _check(self):
-        if self.kind == "table":
-            if len(self.times) < 1 or len(self.times) != len(self.angles):
-                raise ValueError("times and angles must have the same, non-zero length")
-            if any(b <= a for a, b in zip(self.times, self.times[1:], strict=False)):
-                raise ValueError("times must be strictly increasing")
+        f = self.final
+        if f is not None and (f * self.rate < 0.0 or (self.rate == 0.0 and f != 0.0)):
+            raise ValueError(f"final: the ramp from 0 rad at rate {self.rate!r} rad/s "
+                             f"never reaches {f!r} rad")
         return self
+
+
+class TableReference(Record):
+    """Heading reference interpolated linearly in a table, held outside it."""
+
+    kind: Literal["table"] = "table"
+    times: tuple[Quantity("time", ge=0), ...]
+    """Strictly increasing times, s."""
+    angles: tuple[Quantity("angle"), ...]
+    """Angles at ``times``, rad."""
+
+    @model_validator(mode="after")
+    def _check(self):
+        if len(self.times) < 1 or len(self.times) != len(self.angles):
+            raise ValueError("times and angles must have the same, non-zero length")
+        if any(b <= a for a, b in zip(self.times, self.times[1:], strict=False)):
+            raise ValueError("times must be strictly increasing")
+        return self
+
+
+def _reference_kind(value):
+    if isinstance(value, dict):
+        return value.get("kind", "sine")
+    return getattr(value, "kind", None)
+
+
+Reference = Annotated[
+    Annotated[SineReference, Tag("sine")] | Annotated[StepReference, Tag("step")]
+    | Annotated[RampReference, Tag("ramp")] | Annotated[TableReference, Tag("table")],
+    Discriminator(_reference_kind),
+]
+"""Heading reference theta_ref(t) of the yaw cascade, one record per ``kind``
+(default ``"sine"``); keys of another kind are errors."""
 
 
 class Control(Record):
     """Controllers and PWM drive, eqs. (13)-(17)."""
 
     gains: Gains
-    reference: Reference = Reference()
+    reference: Reference = SineReference()
     pwm_frequency: Quantity("frequency", gt=0) = 5000.0
     """Carrier frequency f_PWM, Hz (paper: 5 kHz)."""
     supply_voltage: Quantity("voltage", gt=0) = 48.0
     """Amplified PWM voltage, V (paper: +-48 V)."""
-    tau_max: float = 100.0
-    """Control output at which the duty saturates (paper: 100)."""
+    tau_max: Positive = 100.0
+    """Control output at which the duty saturates, > 0 (paper: 100)."""
     pwm_mode: Literal["continuous", "latched"] = "continuous"
     """continuous: the paper's comparison of eq. (17); latched: the duty is read once
     per carrier period, like a real drive."""
@@ -199,10 +231,3 @@ class Control(Record):
     """Step of the controllers and of the exact motor propagation, s (the swimmer
     step ``simulation.dt`` must be a whole multiple of it). Default: a quarter of
     the PWM period."""
-
-    @field_validator("tau_max")
-    @classmethod
-    def _positive(cls, value):
-        if not value > 0.0:
-            raise ValueError("must be positive")
-        return value

@@ -4,21 +4,22 @@ from typing import Annotated, Literal
 
 from pydantic import Field, model_validator
 
-from mtbsim.model.records import Quantity, Record, Vector3
+from mtbsim.model.records import Finite, Quantity, Record, Vector3
 from mtbsim.physics.magnet import MU0
 
 
 class Magnet(Record):
     """A uniformly magnetised cuboid permanent magnet (default: the paper's N52 cube)."""
 
-    dimension: Vector3("length") = (0.02, 0.02, 0.02)
-    """Full side lengths along the magnet's own axes, m (paper: 2 x 2 x 2 cm)."""
+    dimension: Vector3("length", gt=0) = (0.02, 0.02, 0.02)
+    """Full side lengths along the magnet's own axes, m, each > 0 (paper: 2 x 2 x 2
+    cm)."""
     remanence: Quantity("magnetic_flux_density", gt=0) = 1.45
     """Remanence B_r, T; magnetisation M = B_r / mu0. N52 grade: 1.42-1.48 T
     (vendor grade tables, NOTES): the mid value."""
     density: Quantity("density", gt=0) = 7500.0
     """Density, kg/m^3 (N52 vendor tables, NOTES)."""
-    direction: tuple[float, float, float] = (-1.0, 0.0, 0.0)
+    direction: tuple[Finite, Finite, Finite] = (-1.0, 0.0, 0.0)
     """Direction of magnetisation in the magnet frame (normalised). The default,
     horizontal along -x, makes the field below the magnet point along +x of the magnet
     frame, i.e. along the end-effector heading (NOTES, eq. 5)."""

@@ -1,12 +1,16 @@
 """Typed building blocks for the frozen parameter records.
 
-``Quantity("length")`` is a float in SI that also accepts ``"2 cm"`` from a
-configuration file; ``Vector3("length")`` is a 3-tuple of such values.
+``Quantity("length")`` is a finite float in SI that also accepts ``"2 cm"`` from a
+configuration file; ``Vector3("length")`` is a 3-tuple of such values. ``Number``
+(and its shorthands ``Finite``, ``Positive``, ``NonNegative``) is the same for a
+dimensionless float. Every float of every record goes through one of them, so NaN,
+infinities and booleans are refused with a message naming the key, and range
+constraints (``gt``, ``ge``, ``lt``, ``le``) are declared beside the field.
 """
 
 from typing import Annotated
 
-from pydantic import AfterValidator, BaseModel, BeforeValidator, ConfigDict, Field
+from pydantic import BaseModel, BeforeValidator, ConfigDict, Field
 
 from mtbsim.model.units import to_si
 
@@ -19,23 +23,35 @@ class Record(BaseModel):
 
 def _finite(x: float) -> float:
     if x != x or x in (float("inf"), float("-inf")):
-        raise ValueError("must be finite")
+        raise ValueError(f"must be a finite number, got {x!r}")
     return x
 
 
 def Quantity(dimension: str, **constraints):
-    """Annotated float in SI for ``dimension`` with pydantic constraints (gt, ge, ...)."""
+    """Annotated finite float in SI for ``dimension`` with pydantic constraints
+    (``gt``, ``ge``, ``lt``, ``le``)."""
     return Annotated[
         float,
-        BeforeValidator(lambda v: to_si(v, dimension)),
-        AfterValidator(_finite),
+        BeforeValidator(lambda v: _finite(to_si(v, dimension))),
         Field(json_schema_extra={"dimension": dimension}, **constraints),
     ]
 
 
-def Vector3(dimension: str):
-    """Annotated 3-tuple of SI floats for ``dimension``."""
-    return Annotated[
-        tuple[Quantity(dimension), Quantity(dimension), Quantity(dimension)],
-        Field(json_schema_extra={"dimension": dimension}),
-    ]
+def Number(**constraints):
+    """Annotated finite dimensionless float with pydantic constraints."""
+    return Quantity("dimensionless", **constraints)
+
+
+Finite = Number()
+"""Any finite dimensionless float."""
+Positive = Number(gt=0)
+"""A finite dimensionless float > 0."""
+NonNegative = Number(ge=0)
+"""A finite dimensionless float >= 0."""
+
+
+def Vector3(dimension: str, **constraints):
+    """Annotated 3-tuple of finite SI floats for ``dimension``, each with
+    ``constraints``."""
+    q = Quantity(dimension, **constraints)
+    return Annotated[tuple[q, q, q], Field(json_schema_extra={"dimension": dimension})]

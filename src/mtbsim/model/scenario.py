@@ -1,11 +1,17 @@
-"""The scenario record: everything one simulation needs, validated and in SI."""
+"""The scenario record: everything one simulation needs, validated and in SI.
 
+Besides each record's own checks, :class:`Scenario` checks the geometry of the magnet,
+the wall and the cell together (the rules are listed in docs/model.md,
+"Validation").
+"""
+
+import math
 from typing import Literal
 
-from pydantic import model_validator
+from pydantic import Field, model_validator
 
 from mtbsim.model.arm_params import Arm, Control
-from mtbsim.model.field_params import FieldSource, NoField
+from mtbsim.model.field_params import FieldSource, FixedMagnet, NoField
 from mtbsim.model.records import Quantity, Record, Vector3
 from mtbsim.model.swimmer_params import Fluid, Swimmer, Wall
 
@@ -30,24 +36,60 @@ class Simulation(Record):
     """Time stepping and output."""
 
     duration: Quantity("time", gt=0) = 10.0
-    """Simulated time, s."""
-    dt: Quantity("time", gt=0) = 2e-4
-    """Swimmer step (classical Runge-Kutta 4), s."""
+    """Simulated time, s: a whole multiple of ``output_interval`` (so the run ends,
+    and its last sample lies, at the requested time)."""
+    dt: Quantity("time", gt=0) = 2.5e-4
+    """Swimmer step (classical Runge-Kutta 4), s. Default 250 us: five 50 us control
+    steps in closed loop, ~31 steps per tail revolution (the accuracy is in
+    docs/performance.md)."""
     output_interval: Quantity("time", gt=0) = 1e-3
-    """Sampling interval of the stored time series, s (rounded to whole steps)."""
-    seed: int = 0
+    """Sampling interval of the stored time series, s: a whole multiple of ``dt``, at
+    most ``duration``."""
+    seed: int = Field(0, ge=0)
     """Seed recorded with the result (the model is deterministic)."""
 
     @model_validator(mode="after")
     def _check(self):
-        if self.dt > self.duration:
-            raise ValueError("dt must not exceed duration")
-        if self.output_interval < self.dt:
-            raise ValueError("output_interval must be >= dt")
-        ratio = self.output_interval / self.dt
-        if abs(ratio - round(ratio)) > 1e-6 * ratio:
-            raise ValueError("output_interval must be a whole multiple of dt")
+        if self.dt > self.output_interval:
+            raise ValueError(f"dt: {self.dt:g} s exceeds simulation.output_interval "
+                             f"= {self.output_interval:g} s")
+        if not _whole(self.output_interval, self.dt):
+            raise ValueError(f"output_interval: {self.output_interval:g} s is not a whole "
+                             f"multiple of simulation.dt = {self.dt:g} s")
+        if self.output_interval > self.duration:
+            raise ValueError(f"output_interval: {self.output_interval:g} s exceeds "
+                             f"simulation.duration = {self.duration:g} s")
+        if not _whole(self.duration, self.output_interval):
+            n = math.floor(self.duration / self.output_interval)
+            lo, hi = (k * self.output_interval for k in (n, n + 1))
+            raise ValueError(
+                f"duration: {self.duration:g} s is not a whole multiple of "
+                f"simulation.output_interval = {self.output_interval:g} s (nearest: "
+                f"{lo:.10g} s or {hi:.10g} s)")
         return self
+
+
+def _whole(x: float, unit: float) -> bool:
+    """Whether ``x`` is a whole multiple (>= 1) of ``unit``, to rounding error."""
+    ratio = x / unit
+    return round(ratio) >= 1 and abs(ratio - round(ratio)) <= 1e-9 * ratio
+
+
+def head_drop(a: float, b: float, pitch: float) -> float:
+    """Depth of the lowest point of the head below its centre, m.
+
+    The head is a spheroid with semi-axes ``a`` (body axis) and ``b``; with the body
+    axis at elevation ``pitch`` the support function along the vertical gives
+    ``sqrt(b^2 + (a^2 - b^2) sin^2 pitch)`` (roll does not matter).
+    """
+    s = math.sin(pitch)
+    return math.sqrt(b * b + (a * a - b * b) * s * s)
+
+
+def cell_reach(swimmer: Swimmer) -> float:
+    """Radius about the head centre that holds the whole cell, m: the head's
+    semi-major axis, the flagellum's length and its helix radius."""
+    return swimmer.head_semi_major + swimmer.tail_length + swimmer.helix_radius
 
 
 class Scenario(Record):
@@ -75,8 +117,50 @@ class Scenario(Record):
             if not isinstance(self.field, NoField):
                 raise ValueError("field: in closed loop the field comes from the arm's "
                                  "magnet; remove [field]")
-            ratio = self.simulation.dt / self.control.sample_time
-            if abs(ratio - round(ratio)) > 1e-9 * ratio or round(ratio) < 1:
-                raise ValueError("simulation.dt must be a whole multiple of "
-                                 "control.sample_time")
+            if not _whole(self.simulation.dt, self.control.sample_time):
+                raise ValueError(f"simulation.dt: {self.simulation.dt:g} s is not a whole "
+                                 "multiple of control.sample_time = "
+                                 f"{self.control.sample_time:g} s")
+        self._check_geometry()
         return self
+
+    def _check_geometry(self):
+        """The cell starts on or above the wall and outside the magnet, and the magnet
+        does not cut through the wall."""
+        sw, init, wall = self.swimmer, self.initial, self.wall
+        z0 = init.position[2]
+        if wall.enabled:
+            low = z0 - head_drop(sw.head_semi_major, sw.head_semi_minor, init.pitch)
+            if low < wall.height:
+                raise ValueError(
+                    f"initial.position: the head's lowest point (z = {low:.6g} m) starts "
+                    f"below the wall (wall.height = {wall.height:.6g} m); the cell must "
+                    "start on or above the wall")
+        reach = cell_reach(sw)
+        if self.mode == "closed-loop":
+            clearance = self.arm.magnet_height - 0.5 * self.arm.magnet.dimension[2]
+            if clearance <= reach:
+                raise ValueError(
+                    f"arm.magnet_height: the magnet's lowest point is {clearance:.6g} m "
+                    "above the swimmer's plane (magnet_height - arm.magnet.dimension[2]/2);"
+                    f" it must clear the cell ({reach:.3g} m from its centre), and so the "
+                    "wall")
+        elif isinstance(self.field, FixedMagnet):
+            self._check_fixed_magnet(self.field, reach)
+
+    def _check_fixed_magnet(self, field: FixedMagnet, reach: float):
+        half = [0.5 * d for d in field.magnet.dimension]
+        c, s = math.cos(field.yaw), math.sin(field.yaw)
+        dx, dy, dz = (p - q for p, q in zip(self.initial.position, field.centre, strict=True))
+        local = (c * dx + s * dy, -s * dx + c * dy, dz)  # head centre in the magnet frame
+        outside = math.sqrt(sum(max(abs(x) - h, 0.0) ** 2
+                                for x, h in zip(local, half, strict=True)))
+        if outside <= reach:
+            raise ValueError(
+                f"field.centre: the cell ({reach:.3g} m from its centre) starts "
+                f"{outside:.6g} m from the magnet; it must start outside the magnet")
+        bottom, top = field.centre[2] - half[2], field.centre[2] + half[2]
+        if self.wall.enabled and bottom < self.wall.height < top:
+            raise ValueError(
+                f"field.centre: the magnet (z from {bottom:.6g} m to {top:.6g} m) cuts "
+                f"through the wall (wall.height = {self.wall.height:.6g} m)")
