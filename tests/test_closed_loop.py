@@ -123,9 +123,9 @@ def test_metrics_converge_under_step_refinement(factor, tolerance):
     ``factor``: halving changes each metric by < 2 % (issue 3), a quarter step by < 1 %
     (the fast path of the preset agrees with a fine-step run, issue 4).
 
-    The d1 (lab y) motor's peak current and energy are left out: that drive is
-    practically idle (its PWM pulses last nanoseconds, its current is ~1e-4 A, its energy
-    ~1e-9 J, six to nine orders below the yaw drive's) and those two numbers move by
+    The d1 (lab y) motor's peak current, energy and limit energies are left out: that
+    drive is practically idle (its PWM pulses last nanoseconds, its current is ~1e-4 A,
+    its energy ~1e-8 J, seven orders below the yaw drive's) and those numbers move by
     tens of percent with the controllers' sample time (docs/reproduction.md).
     """
     base = {"simulation.duration": 1.0}
@@ -134,7 +134,10 @@ def test_metrics_converge_under_step_refinement(factor, tolerance):
     fine = _flat(mtbsim.simulate(mtbsim.load_scenario("paper-i", **base, **{
         "simulation.dt": sc.simulation.dt / factor,
         "control.sample_time": sc.control.sample_time / factor})).metrics)
-    idle = ("motor_current_peak_A.d1", "electrical_energy_per_joint_J.d1")
+    # the d1 drive's limit energies (it rests against its literal, lead-0 limit, and
+    # only it touches a limit here) and the balance's rounding residual (test_energy.py)
+    idle = ("motor_current_peak_A.d1", "electrical_energy_per_joint_J.d1",
+            "limit_impact_loss_J", "limit_work_J", "energy_balance_error_rel")
     for key, value in fine.items():
         if key not in idle:
             assert coarse[key] == pytest.approx(value, rel=tolerance), key

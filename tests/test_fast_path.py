@@ -6,6 +6,7 @@ import pytest
 
 from mtbsim.model.arm import make_arm_consts
 from mtbsim.model.arm_params import Arm, Control
+from mtbsim.physics.joint_limits import N_LIMIT_ENERGIES
 from mtbsim.simulate.closed_loop import N_METRICS, _drive_joint
 
 
@@ -19,12 +20,13 @@ def test_a_duty_of_0_1_percent_gives_the_right_mean_voltage_and_current():
     steps = round(periods / (control.pwm_frequency * h))
     x, duty, acc = np.zeros(3), np.zeros(3), np.zeros(N_METRICS)
     seg, work = np.zeros((8, 2)), np.empty((8, 3, 4))
-    v_sum, currents = 0.0, []
+    en, xt = np.zeros(N_LIMIT_ENERGIES), np.zeros(3)
+    v_int, currents = 0.0, []
     for k in range(steps):
-        v_sum += _drive_joint(1, k * h, h, 0.1, x, 0.0, A, duty, seg, work, acc)
+        v_int += _drive_joint(1, k * h, h, 0.1, x, 0.0, 0.0, A, duty, seg, work, acc, en, xt)
         currents.append(x[2])
     T = steps * h
-    v_mean = v_sum / steps
+    v_mean = v_int / T
     assert v_mean == pytest.approx(0.001 * 48.0, rel=1e-9)
     assert acc[11] / T == pytest.approx(0.001, rel=1e-9)  # on-time fraction
     # locked rotor: the mean current is V_mean / R (the inductor's mean voltage is zero

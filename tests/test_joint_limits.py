@@ -1,4 +1,5 @@
-"""Joint limits set by the swimmer (eqs. 10-12): rules, activation, wrap-around, dynamics."""
+"""Joint limits set by the swimmer (eqs. 10-12): rules, wrap-around, impacts, sticking,
+release and the energy balance of the constrained joint."""
 
 import numpy as np
 import pytest
@@ -9,11 +10,14 @@ from mtbsim.physics.dh import PRISMATIC, REVOLUTE
 from mtbsim.physics.joint_limits import (
     DAMP_ALWAYS,
     DAMP_GROWING,
+    N_LIMIT_ENERGIES,
     SIDE_JOINT,
     SIDE_SWIMMER,
-    limit_penalty,
-    limit_penalty_angle,
+    limit_bounds,
+    limit_bounds_angle,
     limit_stiffness_damping,
+    limited_segment,
+    restitution,
     wrap_angle,
 )
 from mtbsim.physics.motor import (
@@ -21,6 +25,7 @@ from mtbsim.physics.motor import (
     joint_gains,
     joint_inertia,
     joint_propagate,
+    joint_step_map,
     joint_work,
 )
 
@@ -51,49 +56,247 @@ def test_stiffness_and_damping_rules():
 
 
 @pytest.mark.parametrize(
-    ("q", "qdot", "q_sw", "lead", "active", "damped", "anchor"),
+    ("q_sw", "lead", "side", "interval", "rates"),
     [
-        (0.12, 0.1, 0.10, 0.01, True, True, 0.11),  # past swimmer + lead, moving out
-        (0.12, -0.1, 0.10, 0.01, True, False, 0.11),  # past, moving back: no damper
-        (0.105, 0.1, 0.10, 0.01, False, False, 0.11),  # within the lead
-        (0.08, 0.1, 0.10, 0.0, False, False, 0.10),  # between origin and swimmer
-        (-0.12, -0.1, -0.10, 0.01, True, True, -0.11),  # negative side, moving out
-        (-0.12, 0.1, -0.10, 0.01, True, False, -0.11),
-        (-0.105, -0.1, -0.10, 0.01, False, False, -0.11),
-        (-0.08, -0.1, -0.10, 0.0, False, False, -0.10),
-        (0.0, 1.0, 0.0, 0.0, False, False, 0.0),  # sgn(0) = 0: never active
+        (0.10, 0.01, SIDE_JOINT, (0.0, 0.11), (0.0, 0.3)),  # origin .. swimmer + lead
+        (-0.10, 0.01, SIDE_JOINT, (-0.11, 0.0), (0.3, 0.0)),
+        (0.005, 0.01, SIDE_JOINT, (-0.005, 0.015), (0.3, 0.3)),  # lead past the origin
+        (0.0, 0.0, SIDE_JOINT, (0.0, 0.0), (0.0, 0.3)),  # literal, at the origin: held
+        (0.10, 0.01, SIDE_SWIMMER, (-np.inf, 0.11), (0.0, 0.3)),  # only q > q_sw + lead
+        (-0.10, 0.01, SIDE_SWIMMER, (-0.11, np.inf), (0.3, 0.0)),
+        (0.0, 0.01, SIDE_SWIMMER, (-np.inf, np.inf), (0.0, 0.0)),  # sgn(0) = 0: no limit
     ],
 )
-def test_activation_and_signs(q, qdot, q_sw, lead, active, damped, anchor):
-    k, b = 1e9, 3e4
-    ka, ba, an = limit_penalty(q, qdot, q_sw, lead, k, b)
-    assert (ka == k, ba == b) == (active, damped)
-    assert ka in (0.0, k) and ba in (0.0, b)
-    assert an == pytest.approx(anchor, abs=1e-15)
-    if active:  # F = k (q - anchor) pushes back towards the origin side: -F along -sgn(q)
-        assert np.sign(ka * (q - an)) == np.sign(q)
-        assert ka * (q - an) == pytest.approx(np.sign(q) * k * (abs(q - q_sw) - lead))
+def test_allowed_interval_is_where_s_q_minus_q_sw_is_within_the_lead(q_sw, lead, side,
+                                                                    interval, rates):
+    lo, hi, u_lo, u_hi = limit_bounds(q_sw, 0.3, lead, side, 0.0)
+    assert (lo, hi) == pytest.approx(interval, abs=1e-15)
+    # ends at the swimmer's coordinate move with it; an end at the origin stays
+    assert (u_lo, u_hi) == rates
+    # the definition, s (q - q_sw) <= lead with s = sgn(q) or sgn(q_sw), on a grid
+    for q in np.linspace(-0.2, 0.2, 401):
+        s = np.sign(q) if side == SIDE_JOINT else np.sign(q_sw)
+        if abs(q - lo) > 1e-12 and abs(q - hi) > 1e-12:
+            assert (lo <= q <= hi) == (s * (q - q_sw) <= lead), q
 
 
-def test_side_rules_differ_across_the_origin():
-    """Joint on the other side of the origin than the swimmer (q < 0 < q_sw)."""
-    k, b = 1e9, 3e4
-    ka, _, an = limit_penalty(-0.01, 0.0, 0.05, 0.0, k, b, SIDE_JOINT)
-    assert ka == k and an == 0.05  # literal sgn(q): pushed back towards the swimmer
-    assert ka * (-0.01 - an) == pytest.approx(-k * 0.06)  # force jump k |q_sw| at q = 0
-    ka, _, _ = limit_penalty(1e-12, 0.0, 0.05, 0.0, k, b, SIDE_JOINT)
-    assert ka == 0.0
-    ka, _, an = limit_penalty(-0.01, 0.0, 0.05, 0.0, k, b, SIDE_SWIMMER)
-    assert ka == 0.0 and an == 0.05  # sgn(q_sw): only q > q_sw is forbidden
-    ka, _, _ = limit_penalty(0.06, 0.0, 0.05, 0.0, k, b, SIDE_SWIMMER)
-    assert ka == k
+@given(st.floats(-np.pi + 0.01, np.pi - 0.01), st.floats(-np.pi + 0.01, np.pi - 0.01),
+       st.floats(0.0, 0.2), st.integers(-3, 3), st.integers(-3, 3),
+       st.sampled_from([SIDE_JOINT, SIDE_SWIMMER]))
+@settings(max_examples=150, deadline=None)
+def test_angle_limit_is_periodic(theta, theta_sw, lead, n, m, side):
+    """The † / †† cases of (12): shifting either angle by 2 pi shifts the bounds with the
+    joint's own branch."""
+    # away from the switching surfaces, where the rounding of the 2 pi shifts decides
+    assume(min(abs(theta), abs(theta_sw), abs(abs(theta_sw) - lead)) > 1e-9)
+    ref = limit_bounds_angle(theta, theta_sw, 0.2, lead, side)
+    got = limit_bounds_angle(theta + 2 * np.pi * n, theta_sw + 2 * np.pi * m, 0.2, lead,
+                             side)
+    assert got[2:] == ref[2:]
+    assert np.array(got[:2]) == pytest.approx(np.array(ref[:2]) + 2 * np.pi * n, abs=1e-12)
 
 
-def test_damping_rules():
-    k, b = 1e9, 3e4
-    assert limit_penalty(0.12, -0.1, 0.1, 0.0, k, b, SIDE_JOINT, DAMP_GROWING)[1] == 0.0
-    assert limit_penalty(0.12, -0.1, 0.1, 0.0, k, b, SIDE_JOINT, DAMP_ALWAYS)[1] == b
-    assert limit_penalty(0.08, 0.1, 0.1, 0.0, k, b, SIDE_JOINT, DAMP_ALWAYS)[1] == 0.0
+@given(st.floats(-1.5, 1.5), st.floats(-1.5, 1.5), st.floats(0.0, 0.2),
+       st.sampled_from([SIDE_JOINT, SIDE_SWIMMER]))
+@settings(max_examples=150, deadline=None)
+def test_angle_limit_equals_linear_limit_without_wrap(theta, theta_sw, lead, side):
+    assume(abs(abs(theta_sw) - lead) > 1e-9)  # the branch rounding decides there
+    lin = limit_bounds(theta_sw, 0.2, lead, side, 0.0)
+    ang = limit_bounds_angle(theta, theta_sw, 0.2, lead, side)
+    assert ang[2:] == lin[2:]
+    assert np.array(ang[:2]) == pytest.approx(np.array(lin[:2]), abs=1e-15)
+
+
+def test_wrap_across_pi():
+    """Joint at 179 deg, swimmer at -179 deg: 2 deg apart across the branch cut."""
+    th, th_sw = np.deg2rad(179.0), np.deg2rad(-179.0)
+    lo, hi, _, _ = limit_bounds_angle(th, th_sw, 0.0, 0.0, SIDE_JOINT)
+    assert lo == pytest.approx(0.0) and hi == pytest.approx(np.deg2rad(181.0))
+    lo, hi, _, _ = limit_bounds_angle(th_sw, th, 0.0, 0.0, SIDE_SWIMMER)
+    assert lo == -np.inf and hi == pytest.approx(th_sw - np.deg2rad(2.0))
+
+
+def _penalty_rebound(xi, rule, wn=1e6):
+    """Rebound speed ratio of the penalty spring-damper, resolved in time (exact steps)."""
+    M = 1.0
+    k = wn * wn * M
+    b = 2.0 * xi * wn * M
+    dt = 1e-3 / wn
+    x, out, work = np.array([-dt, 1.0, 0.0]), np.zeros(3), joint_work()
+    for _ in range(int(40.0 / (wn * dt))):
+        active = x[0] > 0.0
+        damped = active and (rule == DAMP_ALWAYS or x[1] > 0.0)
+        joint_propagate(x, 0.0, dt, M, 0.0, 0.0, R_M, L_M, k if active else 0.0,
+                        b if damped else 0.0, 0.0, out, work)
+        x[:] = out
+        if x[0] < 0.0 and x[1] < 0.0:
+            return -x[1]
+    return 0.0
+
+
+@pytest.mark.parametrize(("xi", "rule"), [(2.0, DAMP_GROWING), (1.0, DAMP_GROWING),
+                                          (0.3, DAMP_GROWING), (2.0, DAMP_ALWAYS),
+                                          (0.3, DAMP_ALWAYS)])
+def test_restitution_is_the_rebound_of_the_resolved_penalty_element(xi, rule):
+    assert restitution(xi, rule) == pytest.approx(_penalty_rebound(xi, rule), abs=3e-3)
+
+
+def test_restitution_of_the_paper_limit():
+    # closed form for xi = 2 with the damper only while penetrating (the paper's rule)
+    wn = 1.0
+    l1, l2 = -wn * (2 - np.sqrt(3)), -wn * (2 + np.sqrt(3))
+    t_max = np.log(l2 / l1) / (l1 - l2)
+    e = wn * (np.exp(l1 * t_max) - np.exp(l2 * t_max)) / (l1 - l2)
+    assert restitution(2.0, DAMP_GROWING) == pytest.approx(e, rel=1e-12)
+    assert e == pytest.approx(0.2186, abs=1e-4)
+    assert restitution(2.0, DAMP_ALWAYS) == 0.0
+
+
+def _yaw_joint(rotor):
+    Gt, Gb = joint_gains(REVOLUTE, K_T, K_B, 66.0, KAPPA)
+    M = joint_inertia(REVOLUTE, I3Z, 135e-7 if rotor else 0.0, 66.0, KAPPA)
+    k, _ = limit_stiffness_damping(REVOLUTE, E_AL, NU_AL, KAPPA, M, XI)
+    return M, Gt, Gb, np.pi * np.sqrt(M / k)
+
+
+def _segment(x, V, dur, bounds, e_rest, joint, t_off=0.0, Phi=None, g=None, h=0.0):
+    M, Gt, Gb, tc = joint
+    en = np.zeros(N_LIMIT_ENERGIES)
+    Phi = np.zeros((3, 3)) if Phi is None else Phi
+    g = np.zeros(3) if g is None else g
+    limited_segment(x, V, dur, t_off, *bounds, e_rest, tc, M, Gt, Gb, R_M, L_M, Phi, g, h,
+                    en, np.zeros(3), joint_work())
+    return en
+
+
+def _stored(x, joint):
+    M, Gt, Gb, _ = joint
+    return 0.5 * Gb / Gt * M * x[1] ** 2 + 0.5 * L_M * x[2] ** 2
+
+
+def test_free_segment_is_the_exact_propagation_and_uses_the_map():
+    joint = _yaw_joint(True)
+    M, Gt, Gb, _ = joint
+    x0 = np.array([0.01, 0.2, 0.3])
+    ref, work = np.zeros(3), joint_work()
+    c, e_in, loss = joint_propagate(x0, 12.0, 5e-5, M, Gt, Gb, R_M, L_M, 0.0, 0.0, 0.0, ref,
+                                    work)
+    Phi, g = np.zeros((3, 3)), np.zeros(3)
+    joint_step_map(5e-5, M, Gt, Gb, R_M, L_M, 0.0, 0.0, Phi, g, work)
+    for bounds in ((-np.inf, 0.0, np.inf, 0.0), (-1.0, 0.0, 1.0, 0.0)):
+        for h in (0.0, 5e-5):
+            x = x0.copy()
+            en = _segment(x, 12.0, 5e-5, bounds, 0.0, joint, Phi=Phi, g=g, h=h)
+            assert x == pytest.approx(ref, rel=1e-12, abs=1e-15)
+            assert en[:3] == pytest.approx([c, e_in, loss], rel=1e-10)
+            assert en[3] == en[4] == 0.0
+
+
+@pytest.mark.parametrize("rotor", [True, False])
+def test_impact_then_sticking_with_the_motor_pushing(rotor):
+    """Driven at +48 V into a bound at 1 mrad: the joint stops there (inelastic, the
+    default), then the locked rotor's current rises to V/R; the kinetic energy at the
+    impact is the impact loss, and the balance closes."""
+    joint = _yaw_joint(rotor)
+    x = np.array([0.0, 0.0, 0.0])
+    bounds = (-np.inf, 0.0, 1e-3, 0.0)
+    en = np.zeros(N_LIMIT_ENERGIES)
+    for _ in range(200):  # 10 ms in control steps
+        en += _segment(x, 48.0, 5e-5, bounds, 0.0, joint)
+        assert x[0] <= 1e-3 + 1e-15
+    assert x[0] == 1e-3 and x[1] == 0.0
+    assert x[2] == pytest.approx(48.0 / R_M, rel=1e-3 if rotor else 1e-6)
+    assert en[3] > 0.0 and en[4] == 0.0
+    assert en[1] == pytest.approx(en[2] + en[3] + _stored(x, joint), rel=1e-12)
+
+
+def test_release_when_the_current_reverses():
+    """Stuck at the bound at +I, the voltage reversed: released when I = 0, at
+    t = (L/R) ln((I0 - I_inf) / (-I_inf)), then moving away."""
+    joint = _yaw_joint(True)
+    i0, V = 2.0, -24.0
+    i_inf = V / R_M
+    t_release = L_M / R_M * np.log((i0 - i_inf) / (-i_inf))
+    x = np.array([1e-3, 0.0, i0])
+    bounds = (-np.inf, 0.0, 1e-3, 0.0)
+    _segment(x, V, 0.999 * t_release, bounds, 0.0, joint)
+    assert x[0] == 1e-3 and x[1] == 0.0 and x[2] > 0.0
+    x = np.array([1e-3, 0.0, i0])
+    en = _segment(x, V, 2 * t_release, bounds, 0.0, joint)
+    assert x[0] < 1e-3 and x[1] < 0.0 and x[2] < 0.0
+    assert en[1] == pytest.approx(en[2] + en[3] + _stored(x, joint)
+                                  - 0.5 * L_M * i0 ** 2, rel=1e-10)
+
+
+def test_stuck_joint_moves_with_a_moving_bound_and_feels_its_back_emf():
+    joint = _yaw_joint(True)
+    Gb = joint[2]
+    u = 0.5  # rad/s, the bound retreats in +theta; the motor pushes in +theta
+    x = np.array([0.0, u, 1.0])
+    bounds = (-np.inf, 0.0, 0.0, u)
+    en = np.zeros(N_LIMIT_ENERGIES)
+    for k in range(400):
+        en += _segment(x, 12.0, 5e-5, bounds, 0.0, joint, t_off=k * 5e-5)
+    T = 400 * 5e-5
+    assert x[0] == pytest.approx(u * T, rel=1e-12) and x[1] == u
+    assert x[2] == pytest.approx((12.0 - Gb * u) / R_M, rel=1e-6)
+    # the motor pushes the limit along: it does work on it, G_b u int I dt
+    assert en[4] == pytest.approx(Gb * u * en[0], rel=1e-12) and en[4] > 0.0
+    stored = _stored(x, joint) - _stored(np.array([0.0, u, 1.0]), joint)
+    assert en[1] == pytest.approx(en[2] + en[3] + en[4] + stored, rel=1e-12)
+
+
+def test_bouncing_joint_with_the_papers_damping_rule_comes_to_rest():
+    """DAMP_GROWING: each impact returns e = 0.22 of the speed; the bounces of the
+    joint pushed into the bound end in sticking (no Zeno sequence, no energy gain)."""
+    joint = _yaw_joint(False)
+    e = restitution(XI, DAMP_GROWING)
+    x = np.array([0.0, 0.0, 0.0])
+    bounds = (-1.0, 0.0, 1e-3, 0.0)
+    en = np.zeros(N_LIMIT_ENERGIES)
+    for _ in range(100):
+        en += _segment(x, 48.0, 5e-5, bounds, e, joint)
+    assert x[0] == 1e-3 and x[1] == 0.0
+    assert en[1] == pytest.approx(en[2] + en[3] + _stored(x, joint), rel=1e-12)
+
+
+@given(st.floats(-48.0, 48.0), st.floats(-1.0, 1.0), st.floats(-5.0, 5.0),
+       st.floats(-10.0, 10.0), st.floats(1e-4, 1e-2), st.floats(-2.0, 2.0),
+       st.floats(-2.0, 2.0), st.booleans(), st.sampled_from([0.0, 0.2186]),
+       st.integers(0, 2**31))
+@settings(max_examples=60, deadline=None)
+def test_constrained_joint_is_passive_and_stays_within_its_bounds(
+        V, q0, v0, i0, width, u_lo, u_hi, rotor, e_rest, seed):
+    """Random PWM-like voltage sequences against moving bounds, control steps of 50 us
+    (omega_n h ~ 4e3 on the bare yaw joint): the energy balance closes exactly, the
+    joint never leaves the interval, the current stays below 2 V/R plus what the
+    bounds' speeds can induce."""
+    joint = _yaw_joint(rotor)
+    Gb = joint[2]
+    rng = np.random.default_rng(seed)
+    lo = q0 - width * rng.uniform(0.0, 1.0)
+    hi = lo + width
+    x = np.array([np.clip(q0, lo, hi), v0, i0])
+    e0 = _stored(x, joint)
+    en = np.zeros(N_LIMIT_ENERGIES)
+    h, n = 5e-5, 60
+    u_lo, u_hi = min(u_lo, u_hi), max(u_lo, u_hi)  # the interval only grows
+    i_max = max(abs(i0), 2 * 48.0 / R_M) + Gb * max(abs(u_lo), abs(u_hi)) / R_M
+    for k in range(n):
+        levels = rng.choice([-1.0, 0.0, 1.0], size=3)
+        cuts = np.sort(rng.uniform(0.0, h, size=2))
+        durs = np.diff(np.concatenate([[0.0], cuts, [h]]))
+        t_off = k * h
+        for d, lev in zip(durs, levels, strict=True):
+            en += _segment(x, lev * abs(V), d, (lo, u_lo, hi, u_hi), e_rest, joint,
+                           t_off=t_off)
+            t_off += d
+            tol = 1e-12 * (abs(lo) + abs(hi) + width)
+            assert lo + u_lo * t_off - tol <= x[0] <= hi + u_hi * t_off + tol
+            assert abs(x[2]) <= i_max * (1 + 1e-9)
+    assert en[2] >= -1e-15 and en[3] >= -1e-15
+    scale = max(abs(en[1]), en[2] + en[3], abs(en[4]), 1e-12)
+    assert abs(en[1] - en[2] - en[3] - en[4] - (_stored(x, joint) - e0)) <= 1e-9 * scale
 
 
 @given(st.floats(-50.0, 50.0))
@@ -109,114 +312,3 @@ def test_wrap_angle_branch():
     assert wrap_angle(np.pi) == np.pi
     assert wrap_angle(-np.pi) == np.pi
     assert wrap_angle(3 * np.pi / 2) == pytest.approx(-np.pi / 2)
-
-
-@given(st.floats(-np.pi + 0.01, np.pi - 0.01), st.floats(-np.pi + 0.01, np.pi - 0.01),
-       st.floats(-5.0, 5.0), st.floats(0.0, 0.2), st.integers(-3, 3), st.integers(-3, 3),
-       st.sampled_from([SIDE_JOINT, SIDE_SWIMMER]), st.sampled_from([DAMP_GROWING, DAMP_ALWAYS]))
-@settings(max_examples=150, deadline=None)
-def test_angle_limit_is_periodic(theta, theta_sw, thetadot, lead, n, m, side, damping):
-    """The † / †† cases of (12): shifting either angle by 2 pi changes nothing."""
-    k, b = 2.6e10, 1.3e3
-    # away from the switching surfaces, where the rounding of the 2 pi shifts decides
-    assume(abs(abs(wrap_angle(theta - theta_sw)) - lead) > 1e-9)
-    assume(min(abs(theta), abs(theta_sw), abs(thetadot)) > 1e-9)
-    ref = limit_penalty_angle(theta, thetadot, theta_sw, lead, k, b, side, damping)
-    got = limit_penalty_angle(theta + 2 * np.pi * n, thetadot, theta_sw + 2 * np.pi * m, lead,
-                              k, b, side, damping)
-    assert got[:2] == ref[:2]
-    assert got[2] == pytest.approx(ref[2] + 2 * np.pi * n, abs=1e-12)  # joint's own branch
-
-
-@given(st.floats(-1.5, 1.5), st.floats(-1.5, 1.5), st.floats(-5.0, 5.0), st.floats(0.0, 0.2),
-       st.sampled_from([SIDE_JOINT, SIDE_SWIMMER]))
-@settings(max_examples=150, deadline=None)
-def test_angle_limit_equals_linear_limit_without_wrap(theta, theta_sw, thetadot, lead, side):
-    k, b = 2.6e10, 1.3e3
-    lin = limit_penalty(theta, thetadot, theta_sw, lead, k, b, side)
-    ang = limit_penalty_angle(theta, thetadot, theta_sw, lead, k, b, side)
-    assert ang[:2] == lin[:2]
-    assert ang[2] == pytest.approx(lin[2], abs=1e-15)
-
-
-def test_wrap_across_pi():
-    """Joint at 179 deg, swimmer at -179 deg: 2 deg apart across the branch cut."""
-    k, b = 2.6e10, 1.3e3
-    th, th_sw = np.deg2rad(179.0), np.deg2rad(-179.0)
-    ka, _, an = limit_penalty_angle(th, 0.0, th_sw, 0.0, k, b)
-    assert ka == 0.0  # the joint trails the swimmer by 2 deg (CCW side): no contact
-    ka, _, an = limit_penalty_angle(th_sw, 0.0, th, 0.0, k, b, SIDE_SWIMMER)
-    assert ka == k  # roles swapped: the joint leads by 2 deg on the positive side
-    assert an == pytest.approx(th_sw - np.deg2rad(2.0))
-
-
-@pytest.mark.parametrize("steps_per_period", [10.0, 1.0, 1e-2, 1e-4])
-def test_linear_spring_damper_release_is_overdamped(steps_per_period):
-    """Released from a penetration at rest, the xi = 2 element creeps back: no overshoot.
-
-    Motor disconnected (G = 0) so that the closed form applies; steps from 1/(10 omega_n)
-    up to 1e4/omega_n.
-    """
-    k, b = limit_stiffness_damping(REVOLUTE, E_AL, NU_AL, KAPPA, I3Z, XI)
-    wn = np.sqrt(k / I3Z)
-    dt = 1.0 / (steps_per_period * wn)
-    anchor, p0 = 0.3, 1e-3
-    x, out, work = np.array([anchor + p0, 0.0, 0.0]), np.zeros(3), joint_work()
-    t = 0.0
-    for _ in range(int(min(20 * steps_per_period, 400)) + 3):
-        joint_propagate(x, 0.0, dt, I3Z, 0.0, 0.0, R_M, L_M, k, b, anchor, out, work)
-        t += dt
-        # monotone, never past the anchor (to the rounding of q ~ 0.3: 1e-16)
-        assert -1e-16 <= out[0] - anchor <= x[0] - anchor
-        assert out[0] - anchor == pytest.approx(_overdamped(p0, 0.0, wn, XI, t),
-                                                rel=1e-8, abs=1e-16)
-        x[:] = out
-
-
-def test_impact_with_damper_only_while_penetrating():
-    """Resolved steps: the undamped rebound leaves at e v0, e = omega_n p_max / v0."""
-    k, b = limit_stiffness_damping(REVOLUTE, E_AL, NU_AL, KAPPA, I3Z, XI)
-    wn = np.sqrt(k / I3Z)
-    dt, v0, q_sw = 1e-3 / wn, 1.0, 0.2
-    l1, l2 = -wn * (2 - np.sqrt(3)), -wn * (2 + np.sqrt(3))
-    t_max = np.log(l2 / l1) / (l1 - l2)
-    e = wn * (np.exp(l1 * t_max) - np.exp(l2 * t_max)) / (l1 - l2)  # 0.2186 for xi = 2
-    n = int(6.0 / (wn * dt))
-    t_end = n * dt - 2 * dt  # time since contact
-    v_creep = v0 * (l1 * np.exp(l1 * t_end) - l2 * np.exp(l2 * t_end)) / (l1 - l2)
-    for rule, expect_end in ((DAMP_GROWING, -e * v0), (DAMP_ALWAYS, v_creep)):
-        x, out, work = np.array([q_sw - 2 * dt, v0, 0.0]), np.zeros(3), joint_work()
-        p_max = 0.0
-        for _ in range(n):
-            ka, ba, an = limit_penalty(x[0], x[1], q_sw, 0.0, k, b, SIDE_JOINT, rule)
-            joint_propagate(x, 0.0, dt, I3Z, 0.0, 0.0, R_M, L_M, ka, ba, an, out, work)
-            x[:] = out
-            p_max = max(p_max, x[0] - q_sw)
-        assert wn * p_max / v0 == pytest.approx(e, rel=1e-2)
-        assert x[1] == pytest.approx(expect_end, abs=5e-3 * v0)
-
-
-def test_large_steps_against_a_moving_limit_stay_bounded():
-    """PWM-sized steps (2e-4 s = 1.6e4 / omega_n), the motor pressing the yaw joint into a
-    limit that retreats with the swimmer. With DAMP_ALWAYS nothing is launched: a step
-    that starts in contact ends at the limit at rest, a free step overshoots by at most
-    its travel (the contact is only seen at step starts)."""
-    Gt, Gb = joint_gains(REVOLUTE, K_T, K_B, 66.0, KAPPA)
-    M = joint_inertia(REVOLUTE, I3Z, 0.0, 66.0, KAPPA)
-    k, b = limit_stiffness_damping(REVOLUTE, E_AL, NU_AL, KAPPA, M, XI)
-    x, out, work, dt = np.zeros(3), np.zeros(3), joint_work(), 2e-4
-    v_max = 3 * 48.0 / Gb  # three times the no-load speed (LC overshoot, see motor.py)
-    n_contact = 0
-    for n in range(1, 3000):
-        theta_sw = -0.1 * np.sin(0.5 * np.pi * n * dt)
-        ka, ba, an = limit_penalty_angle(x[0], x[1], theta_sw, 0.0, k, b, SIDE_SWIMMER,
-                                         DAMP_ALWAYS)
-        joint_propagate(x, -48.0, dt, M, Gt, Gb, R_M, L_M, ka, ba, an, out, work)
-        x[:] = out
-        assert abs(x[1]) < v_max
-        assert abs(x[2]) < 4 * 48.0 / R_M  # back-EMF at that speed included
-        assert theta_sw - x[0] < v_max * dt  # past the limit by at most one free step
-        if ka > 0.0:
-            n_contact += 1
-            assert abs(x[0] - an) < 1e-6 and abs(x[1]) < 1e-3
-    assert n_contact > 1000

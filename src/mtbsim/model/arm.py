@@ -27,6 +27,7 @@ from mtbsim.physics.joint_limits import (
     SIDE_JOINT,
     SIDE_SWIMMER,
     limit_stiffness_damping,
+    restitution,
 )
 from mtbsim.physics.motor import (
     joint_gains,
@@ -56,12 +57,11 @@ class ArmConsts(NamedTuple):
     G_b: np.ndarray
     resistance: float
     inductance: float
-    k_lim: np.ndarray
-    b_lim: np.ndarray
+    restitution: np.ndarray
+    t_contact: np.ndarray
     lead: np.ndarray
     limits: bool
     side_rule: int
-    damping_rule: int
     ik: np.ndarray
     Phi: np.ndarray
     g: np.ndarray
@@ -102,33 +102,34 @@ def make_arm_consts(arm: Arm, control: Control, origin) -> ArmConsts:
     D = ppr_mass_diagonal(arm.link_mass_1, arm.link_mass_2, magnet.mass, magnet.inertia_z)
     J = motor.rotor_inertia if arm.rotor_inertia else 0.0
     K_b = motor.back_emf_constant
-    M_eff, G_t, G_b, k_lim, b_lim = (np.zeros(3) for _ in range(5))
+    M_eff, G_t, G_b, e_rest, t_contact = (np.zeros(3) for _ in range(5))
+    rule = DAMP_ALWAYS if lim.damping == "always" else DAMP_GROWING
     for j, kind in enumerate(KINDS):
         M_eff[j] = joint_inertia(kind, D[j], J, motor.gear_ratio, arm.kappa)
         G_t[j], G_b[j] = joint_gains(kind, motor.torque_constant, K_b, motor.gear_ratio,
                                      arm.kappa)
-        k_lim[j], b_lim[j] = limit_stiffness_damping(
-            kind, lim.youngs_modulus, lim.poisson_ratio, arm.kappa, M_eff[j],
-            lim.damping_ratio)
+        k_lim, _ = limit_stiffness_damping(kind, lim.youngs_modulus, lim.poisson_ratio,
+                                           arm.kappa, M_eff[j], lim.damping_ratio)
+        # the rigid limit of the penalty element (physics.joint_limits)
+        e_rest[j] = restitution(lim.damping_ratio, rule)
+        t_contact[j] = np.pi * np.sqrt(M_eff[j] / k_lim)
     ref = reference_of(control.reference)
     ik = np.zeros(7)
     ppr_ik_coefficients(base, table, ik, np.zeros((4, 4)))
-    # one-step maps for the full-length control steps: [joint, limit off/on]
-    Phi, g, work = np.zeros((3, 2, 3, 3)), np.zeros((3, 2, 3)), joint_work()
+    # free one-step maps of the joints for the full-length control steps
+    Phi, g, work = np.zeros((3, 3, 3)), np.zeros((3, 3)), joint_work()
     for j in range(3):
-        for mode, (k, b) in enumerate(((0.0, 0.0), (k_lim[j], b_lim[j]))):
-            joint_step_map(control.sample_time, M_eff[j], G_t[j], G_b[j], motor.resistance,
-                           motor.inductance, k, b, Phi[j, mode], g[j, mode], work)
+        joint_step_map(control.sample_time, M_eff[j], G_t[j], G_b[j], motor.resistance,
+                       motor.inductance, 0.0, 0.0, Phi[j], g[j], work)
     return ArmConsts(
         table=table, types=types, base=base, R_mount=R_mount,
         dimension=np.array(magnet.dimension, float),
         magnetization=np.array(magnet.magnetization, float),
         M_eff=M_eff, G_t=G_t, G_b=G_b, resistance=motor.resistance,
-        inductance=motor.inductance, k_lim=k_lim, b_lim=b_lim,
+        inductance=motor.inductance, restitution=e_rest, t_contact=t_contact,
         lead=np.array([lim.lead_distance, lim.lead_distance, lim.lead_angle]),
         limits=lim.enabled,
         side_rule=SIDE_SWIMMER if lim.side == "swimmer" else SIDE_JOINT,
-        damping_rule=DAMP_ALWAYS if lim.damping == "always" else DAMP_GROWING,
         ik=ik, Phi=Phi, g=g, gains=np.array(control.gains.as_tuple()),
         tau_max=control.tau_max, f_pwm=control.pwm_frequency,
         v_supply=control.supply_voltage,

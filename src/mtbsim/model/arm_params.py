@@ -53,11 +53,10 @@ class Limits(Record):
     """Allowed lead of the prismatic joints past the swimmer's coordinate, m
     (0: the literal reading of eqs. 10-11)."""
     damping: Literal["growing", "always"] = "always"
-    """When the limit damper acts: "growing", only while the penetration grows (the
-    paper's condition, as in eq. 7), or "always" while the limit is active. The limit
-    mode is held over each control step, far longer than 1/omega_n; with "growing" a
-    joint that enters the limit during a step can be launched back by the spring's
-    unreleased energy, so "always" (an inelastic stop) is the default (docs/model.md)."""
+    """When the penalty element's damper acts, which sets the restitution of an impact
+    on the (rigid) limit: "growing", only while the penetration grows (the paper's
+    condition, as in eq. 7; e = 0.22 at xi = 2), or "always" while in contact (e = 0
+    for xi >= 1: an inelastic stop, the default; docs/model.md)."""
     side: Literal["joint", "swimmer"] = "joint"
     """Side of the limit: "joint" takes sgn(q) as printed in eqs. (10)-(12),
     "swimmer" takes sgn(q_sw) (no force jump when q crosses zero)."""

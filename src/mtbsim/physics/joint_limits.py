@@ -1,49 +1,43 @@
-"""One-sided joint limits set by the swimmer's coordinate (paper eqs. 10-12).
+"""Joint limits set by the swimmer's coordinate (paper eqs. 10-12) as unilateral constraints.
 
 Reading (NOTES.md, "(10)-(12) Joint limits"): a joint may not move past the swimmer's
 coordinate ``q_sw`` (the joint value that puts the magnet over the swimmer) plus an
-allowed lead ``lead >= 0`` in the direction away from the joint origin. The ``sgn(q)``
-factors of (10)-(12) give that direction; the printed force signs would push the joint
-further out and are replaced by their physical meaning (as for the contact, eq. 7):
+allowed lead ``lead >= 0`` in the direction away from the joint origin. With the side
+``s`` the joint is allowed where ``s (q - q_sw) <= lead``:
 
-    s = sgn(q)                  (side_rule SIDE_JOINT, the literal sgn(q) of 10-12)
-    p = s (q - q_sw) - lead     penetration; the limit is active when p > 0
-    F = s k p + b qdot          restoring spring along -s, damper against qdot
+- ``side_rule = SIDE_JOINT``, ``s = sgn(q)`` (the literal ``sgn(q)`` of 10-12): the
+  allowed set is the interval ``[min(0, q_sw - lead), max(0, q_sw + lead)]`` (it holds
+  the origin; a joint on the far side of the origin from the swimmer is stopped at 0);
+- ``side_rule = SIDE_SWIMMER``, ``s = sgn(q_sw)``: the half line ``q <= q_sw + lead``
+  (``q_sw > 0``) or ``q >= q_sw - lead`` (``q_sw < 0``); no limit at ``q_sw = 0``.
 
-(the joint equation is ``M qddot = G_t I - F``, see ``motor.joint_propagate``), i.e.
-``F = k (q - anchor) + b qdot`` with ``anchor = q_sw + s lead``. Options, each a
-documented modelling choice:
+The paper writes the limit as a penalty spring-damper, ``k = E kappa`` or
+``E / (2 + 2 nu)`` with damping ratio ``xi = 2`` (``limit_stiffness_damping``). Its
+natural frequency (``omega_n`` up to 8e7 rad/s on the bare yaw joint) is ~1e4 times the
+control rate: the contact lasts ~1e-8 s and the penetration under the largest motor
+force is ~1e-9 rad. The limit is therefore treated as its rigid limit, a unilateral
+constraint with an impact law, which is passive by construction (docs/model.md):
 
-- ``side_rule = SIDE_SWIMMER`` takes ``s = sgn(q_sw)`` instead: the limit then depends
-  on the joint only through ``q - q_sw`` and has no force jump when ``q`` crosses zero
-  (with ``SIDE_JOINT`` and ``q_sw != 0`` the force jumps by ``k |q_sw|`` there).
-- ``damping_rule = DAMP_GROWING`` (the paper's ``sgn(q qdot) > 0`` condition, as in
-  eq. 7): the damper acts only while active and while the penetration grows
-  (``s qdot > 0``); the rebound is undamped, so a contact at speed ``v`` leaves at
-  ``e v`` (``e = 0.22`` for ``xi = 2``). ``DAMP_ALWAYS``: the damper acts whenever the
-  limit is active, which makes the contact overdamped in both directions.
-- ``lead = 0`` is the literal reading (the magnet may never lead the swimmer).
+- **impact**: the joint reaches the bound (instant found by root finding on the exact
+  propagation, ``motor.joint_propagate``); its velocity relative to the bound ``w`` is
+  replaced by ``-e w``, with the restitution ``e`` of the penalty element resolved in
+  time (``restitution``): ``e = 0`` for ``damping_rule = DAMP_ALWAYS`` with ``xi >= 1``
+  (the overdamped element never lets go), ``e = 0.22`` for the paper's
+  ``DAMP_GROWING`` with ``xi = 2`` (damper only while the penetration grows, undamped
+  rebound);
+- **sticking**: at the bound with the motor pushing into it (``s G_t I > 0``) the joint
+  moves with the bound; the current then obeys ``L dI/dt = V - R I - G_b u`` (``u`` the
+  bound's velocity), in closed form; the joint is released when ``s I`` reaches 0;
+- a rebound slower than the velocity the motor force gives in the penalty element's
+  contact time ``pi / omega_n`` sticks (the penalty element would not separate), and
+  so does every impact after ``MAX_EVENTS`` in one segment (no Zeno sequence).
 
-Revolute joint (``limit_penalty_angle``): the † / †† cases of (12) handle the
-wrap-around at 2 pi; here ``q - q_sw`` is replaced by ``e = wrap(theta - theta_sw)`` in
-``(-pi, pi]`` and ``sgn`` is taken of the wrapped angle, so the rule is invariant under
-``theta -> theta + 2 pi n`` of either angle. The anchor is returned on the joint's own
-(unwrapped) branch: ``anchor = theta - e + s lead``.
+The bound moves with the swimmer: within a control step it is ``b0 + u t``.
 
-The evaluated ``(k, b, anchor)`` are meant to be held over one propagation step; the
-switching inside a step is then not resolved (contact onset and release are delayed by
-at most one step). With steps much longer than ``1/omega_n`` (PWM steps: ``omega_n dt``
-~1e4 on the yaw joint) this matters:
-
-- a free step can carry the joint deep into the limit (``v dt``); the next step starts
-  with the spring switched on, i.e. with ``k p^2/2`` of energy that was never stored
-  (1e5 J for 3 mrad on the yaw joint). With ``DAMP_ALWAYS`` the exact step dissipates
-  it and ends at the limit at rest (an inelastic stop at step boundaries); with
-  ``DAMP_GROWING`` a step that starts penetrated but moving back has no damper and
-  launches the joint (observed: 4e7 rad/s on the bare yaw joint pressed by its motor
-  against a limit that retreats with the swimmer, 2e-4 s steps).
-- the damper's energy in such steps is a numerical artefact: keep it out of energy
-  metrics (``motor.joint_propagate`` reports it together with the resistive loss).
+Revolute joint: the † / †† cases of (12) handle the wrap-around at 2 pi; the swimmer's
+yaw is taken on the joint's own branch, ``theta - wrap(theta - theta_sw)``, and the
+origin of ``sgn`` at the nearest multiple of 2 pi, so the rule is invariant under
+``theta -> theta + 2 pi n`` of either angle.
 """
 
 import numpy as np
@@ -51,6 +45,7 @@ from numba import njit
 
 from mtbsim.physics.dh import PRISMATIC, REVOLUTE
 from mtbsim.physics.linalg import wrap_angle
+from mtbsim.physics.motor import joint_propagate, joint_propagate_mapped
 
 SIDE_JOINT = 0
 """Side of the limit from ``sgn(q)`` (literal reading of eqs. 10-12)."""
@@ -60,6 +55,11 @@ DAMP_GROWING = 0
 """Damper only while the penetration grows (eqs. 10-12 and 7)."""
 DAMP_ALWAYS = 1
 """Damper whenever the limit is active."""
+MAX_EVENTS = 64
+"""Impacts and releases resolved per propagation segment; later impacts are inelastic."""
+N_LIMIT_ENERGIES = 5
+"""Entries of the energy record of :func:`limited_segment`: charge (C), electrical
+energy in, resistive loss, impact loss, work done on the moving bound (J)."""
 
 
 @njit(cache=True)
@@ -100,64 +100,287 @@ def limit_stiffness_damping(kind, E, nu, kappa, mass, xi):
 
 
 @njit(cache=True)
-def _active_gains(e, qdot, s, lead, k, b, damping_rule):
-    """``(k_active, b_active)`` for the separation ``e = q - q_sw`` and side ``s``."""
-    if s * e - lead <= 0.0:
-        return 0.0, 0.0
-    if damping_rule == DAMP_ALWAYS or s * qdot > 0.0:
-        return k, b
-    return k, 0.0
+def restitution(xi, damping_rule):
+    """Restitution of the penalty spring-damper of damping ratio ``xi`` at an impact.
+
+    The element ``p'' + 2 xi omega p' + omega^2 p = 0`` entered at ``p = 0`` with speed
+    ``v0`` (the motor force is negligible against it during the ~1/omega contact):
+
+    - ``DAMP_GROWING``: damped until ``p' = 0`` at ``p_max``, then undamped; it leaves
+      at ``omega p_max``, so ``e = omega p_max / v0`` (0.2186 for ``xi = 2``);
+    - ``DAMP_ALWAYS``: damped throughout; it returns to ``p = 0`` only for ``xi < 1``,
+      at ``e = exp(-xi pi / sqrt(1 - xi^2))``; ``e = 0`` for ``xi >= 1``.
+    """
+    if damping_rule == DAMP_ALWAYS:
+        if xi >= 1.0:
+            return 0.0
+        return np.exp(-xi * np.pi / np.sqrt(1.0 - xi * xi))
+    if xi > 1.0:
+        r = np.sqrt(xi * xi - 1.0)
+        l1, l2 = -(xi - r), -(xi + r)  # roots in units of omega
+        t = np.log(l2 / l1) / (l1 - l2)
+        return (np.exp(l1 * t) - np.exp(l2 * t)) / (l1 - l2)
+    if xi == 1.0:
+        return np.exp(-1.0)
+    wd = np.sqrt(1.0 - xi * xi)
+    t = np.arctan2(wd, xi) / wd
+    return np.exp(-xi * t) * np.sin(wd * t) / wd
 
 
 @njit(cache=True)
-def limit_penalty(q, qdot, q_sw, lead, k, b, side_rule=SIDE_JOINT, damping_rule=DAMP_GROWING):
-    """Active spring-damper of a linear joint's limit (eqs. 10-11, module docstring).
+def limit_bounds(q_sw, rate, lead, side_rule, origin):
+    """Allowed interval of a joint and the velocities of its ends.
 
     Parameters
     ----------
-    q, qdot : float
-        Joint coordinate and velocity, m and m/s (any units, used consistently).
     q_sw : float
-        Swimmer's coordinate in joint units, m.
+        Swimmer's coordinate in joint units (m or rad, on the joint's branch).
+    rate : float
+        Its rate of change, m/s or rad/s.
     lead : float
-        Allowed lead past the swimmer, m (>= 0; 0 is the literal reading).
-    k, b : float
-        Limit stiffness and damping (``limit_stiffness_damping``).
+        Allowed lead past the swimmer (>= 0; 0 is the literal reading).
     side_rule : int
-        ``SIDE_JOINT`` (``s = sgn(q)``) or ``SIDE_SWIMMER`` (``s = sgn(q_sw)``).
-    damping_rule : int
-        ``DAMP_GROWING`` or ``DAMP_ALWAYS``.
+        ``SIDE_JOINT`` or ``SIDE_SWIMMER`` (module docstring).
+    origin : float
+        Origin of ``sgn`` (0, or for the yaw the multiple of 2 pi nearest the joint).
 
     Returns
     -------
-    k_active, b_active, anchor : float
-        ``F_limit = k_active (q - anchor) + b_active qdot``; zeros when inactive.
+    lo, hi : float
+        Bounds (``-inf``/``inf`` where there is none).
+    u_lo, u_hi : float
+        Their velocities (0 for a bound held at the origin; an end at the origin moves
+        off it with the swimmer only outwards, so the interval never shrinks past it).
     """
-    s = np.sign(q_sw) if side_rule == SIDE_SWIMMER else np.sign(q)
-    k_a, b_a = _active_gains(q - q_sw, qdot, s, lead, k, b, damping_rule)
-    return k_a, b_a, q_sw + s * lead
+    lo, hi, u_lo, u_hi = -np.inf, np.inf, 0.0, 0.0
+    a, b = q_sw - lead, q_sw + lead
+    if side_rule == SIDE_SWIMMER:
+        if q_sw > origin:
+            hi, u_hi = b, rate
+        elif q_sw < origin:
+            lo, u_lo = a, rate
+        return lo, hi, u_lo, u_hi
+    lo, hi = origin, origin
+    if a < origin or (a == origin and rate < 0.0):
+        lo, u_lo = a, rate
+    if b > origin or (b == origin and rate > 0.0):
+        hi, u_hi = b, rate
+    return lo, hi, u_lo, u_hi
 
 
 @njit(cache=True)
-def limit_penalty_angle(
-    theta, thetadot, theta_sw, lead, k, b, side_rule=SIDE_JOINT, damping_rule=DAMP_GROWING
-):
-    """Active spring-damper of the yaw joint's limit (eq. 12, wrap-around handled).
+def limit_bounds_angle(theta, theta_sw, rate, lead, side_rule):
+    """:func:`limit_bounds` of the yaw joint (eq. 12 with its wrap-around).
 
-    As ``limit_penalty`` with ``q - q_sw`` replaced by ``e = wrap(theta - theta_sw)``
-    and ``sgn`` taken of ``wrap(theta)`` (``SIDE_JOINT``) or ``wrap(theta_sw)``
-    (``SIDE_SWIMMER``). Angles in rad, ``0 <= lead < pi``.
-
-    Returns
-    -------
-    k_active, b_active, anchor : float
-        ``T_limit = k_active (theta - anchor) + b_active thetadot`` (N m) with
-        ``anchor = theta - e + s lead`` on the joint's own branch.
+    ``theta_sw`` is taken on the joint's branch, ``theta - wrap(theta - theta_sw)``;
+    the origin of ``sgn(theta)`` is ``theta - wrap(theta)`` (``SIDE_JOINT``); with
+    ``SIDE_SWIMMER`` the side is ``sgn(wrap(theta_sw))``. Angles in rad,
+    ``0 <= lead < pi``.
     """
+    sw = theta - wrap_angle(theta - theta_sw)
     if side_rule == SIDE_SWIMMER:
-        s = np.sign(wrap_angle(theta_sw))
+        origin = sw - wrap_angle(theta_sw)
     else:
-        s = np.sign(wrap_angle(theta))
-    e = wrap_angle(theta - theta_sw)
-    k_a, b_a = _active_gains(e, thetadot, s, lead, k, b, damping_rule)
-    return k_a, b_a, theta - e + s * lead
+        origin = theta - wrap_angle(theta)
+    return limit_bounds(sw, rate, lead, side_rule, origin)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _gap(x, t, lo, u_lo, hi, u_hi):
+    """Violation ``max(q - hi(t), lo(t) - q)`` of the state ``x`` at ``t``."""
+    return max(x[0] - (hi + u_hi * t), (lo + u_lo * t) - x[0])
+
+
+@njit(cache=True, error_model="numpy")
+def _free(x, V, t, M, G_t, G_b, R, L, out, work):
+    """Free propagation of ``x`` over ``t`` into ``out``; returns the energies."""
+    return joint_propagate(x, V, t, M, G_t, G_b, R, L, 0.0, 0.0, 0.0, out, work)
+
+
+@njit(cache=True, error_model="numpy")
+def _first_crossing(x, V, t_hi, lo, u_lo, hi, u_hi, M, G_t, G_b, R, L, xt, work):
+    """A time in ``(0, t_hi]`` just past a crossing of the bounds (regula falsi,
+    Illinois); the state there is left in ``xt``. Needs ``gap(0) <= 0 < gap(t_hi)``."""
+    a, fa = 0.0, min(_gap(x, 0.0, lo, u_lo, hi, u_hi), -1e-300)
+    b = t_hi
+    _free(x, V, b, M, G_t, G_b, R, L, xt, work)
+    fb = _gap(xt, b, lo, u_lo, hi, u_hi)
+    side = 0
+    for _ in range(200):
+        if b - a <= 1e-13 * t_hi:
+            break
+        c = b - fb * (b - a) / (fb - fa)
+        if not a < c < b:
+            c = 0.5 * (a + b)
+        _free(x, V, c, M, G_t, G_b, R, L, xt, work)
+        fc = _gap(xt, c, lo, u_lo, hi, u_hi)
+        if fc > 0.0:
+            b, fb = c, fc
+            if side == 1:
+                fa *= 0.5
+            side = 1
+        else:
+            a, fa = c, min(fc, -1e-300)
+            if side == -1:
+                fb *= 0.5
+            side = -1
+    _free(x, V, b, M, G_t, G_b, R, L, xt, work)
+    return b
+
+
+@njit(cache=True, error_model="numpy")
+def _peak_contact(x, V, t_hi, u, lo, u_lo, hi, u_hi, M, G_t, G_b, R, L, xt, work):
+    """Where ``qdot - u`` changes sign in ``(0, t_hi)`` (bisection): that time if the
+    joint is past a bound there, else -1."""
+    a, b = 0.0, t_hi
+    s = np.sign(x[1] - u)
+    for _ in range(60):
+        c = 0.5 * (a + b)
+        _free(x, V, c, M, G_t, G_b, R, L, xt, work)
+        if s * (xt[1] - u) > 0.0:
+            a = c
+        else:
+            b = c
+        if b - a <= 1e-10 * t_hi:
+            break
+    _free(x, V, b, M, G_t, G_b, R, L, xt, work)
+    return b if _gap(xt, b, lo, u_lo, hi, u_hi) > 0.0 else -1.0
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _add(energies, charge, e_in, loss):
+    energies[0] += charge
+    energies[1] += e_in
+    energies[2] += loss
+
+
+@njit(cache=True, error_model="numpy")
+def _may_reach(x, V, dur, lo, u_lo, hi, u_hi, rho_M, R, L):
+    """False when no free motion over ``dur`` from ``x`` can reach a bound (at the
+    segment's start ``lo``, ``hi``).
+
+    The stored energy ``rho M v^2/2 + L I^2/2`` grows at most at ``V^2 / (4 R)``
+    (``dE/dt = V I - R I^2``), which bounds the speed over the segment.
+    """
+    energy = 0.5 * rho_M * x[1] * x[1] + 0.5 * L * x[2] * x[2] + dur * V * V / (4.0 * R)
+    v_max = np.sqrt(2.0 * energy / rho_M)
+    to_hi = hi - x[0] - dur * max(0.0, v_max - u_hi)
+    to_lo = x[0] - lo - dur * max(0.0, v_max + u_lo)
+    return to_hi < 0.0 or to_lo < 0.0
+
+
+@njit(cache=True, error_model="numpy")
+def limited_segment(x, V, dur, t_off, lo, u_lo, hi, u_hi, e_rest, t_contact, M, G_t, G_b,
+                    R, L, Phi, g, use_map, energies, xt, work):
+    """Advance one joint over a segment of constant voltage against its moving bounds.
+
+    Parameters
+    ----------
+    x : ndarray, shape (3,)
+        ``[q, qdot, I]``, advanced in place (m or rad, m/s or rad/s, A).
+    V : float
+        Terminal voltage over the segment, V.
+    dur : float
+        Segment length, s.
+    t_off : float
+        Time of the segment's start since the bounds' reference time, s.
+    lo, u_lo, hi, u_hi : float
+        Bounds ``lo + u_lo t``, ``hi + u_hi t`` (:func:`limit_bounds`; infinite where
+        there is none), ``lo <= hi`` over the segment.
+    e_rest : float
+        Restitution of an impact (:func:`restitution`).
+    t_contact : float
+        Contact time of the penalty element, ``pi / omega_n``, s (sticking threshold).
+    M, G_t, G_b, R, L : float
+        Joint inertia, motor gains, resistance and inductance (``motor``).
+    Phi, g : ndarray
+        Free one-step map of length ``use_map`` (``motor.joint_step_map``).
+    use_map : float
+        Step length the map was made for, s (a free segment of this length uses it).
+    energies : ndarray, shape (N_LIMIT_ENERGIES,)
+        Incremented by charge (C), electrical energy in ``int V I dt``, resistive loss
+        ``int R I^2 dt``, impact loss and work done by the joint on the moving bound
+        (J). Mechanical energies count at ``rho = G_b / G_t`` (the electrical side's
+        measure; ``K_t`` and ``K_b`` are separate parameters), so that
+        ``in = resistive + impact + work + Delta(rho M qdot^2/2 + L I^2/2)`` exactly.
+    xt : ndarray, shape (3,)
+        Scratch.
+    work : ndarray, shape (8, 3, 4)
+        Scratch (``motor.joint_work``).
+    """
+    rho = G_b / G_t
+    rho_M = rho * M
+    limited = lo > -np.inf or hi < np.inf
+    t = 0.0
+    events = 0
+    while t < dur:
+        rem = dur - t
+        lo_t, hi_t = lo + u_lo * (t_off + t), hi + u_hi * (t_off + t)  # bounds now
+        if not limited or not _may_reach(x, V, rem, lo_t, u_lo, hi_t, u_hi, rho_M, R, L):
+            if use_map > 0.0 and t == 0.0 and abs(dur - use_map) <= 1e-12 * use_map:
+                c, e_in, loss = joint_propagate_mapped(x, V, dur, Phi, g, M, G_t, G_b, R,
+                                                       L, 0.0, 0.0, x)
+            else:
+                c, e_in, loss = _free(x, V, rem, M, G_t, G_b, R, L, x, work)
+            _add(energies, c, e_in, loss)
+            return
+        # at or past a bound: project, impact, stick
+        s, b, u = 0.0, 0.0, 0.0
+        if x[0] >= hi_t - 1e-13 * (abs(hi_t) + 1e-9):
+            s, b, u = 1.0, hi_t, u_hi
+        elif x[0] <= lo_t + 1e-13 * (abs(lo_t) + 1e-9):
+            s, b, u = -1.0, lo_t, u_lo
+        if s != 0.0:
+            x[0] = b
+            w = s * (x[1] - u)
+            if w > 0.0:
+                events += 1
+                e = e_rest
+                if events > MAX_EVENTS or e * w <= G_t * abs(x[2]) / M * t_contact:
+                    e = 0.0
+                v_new = u - s * e * w
+                work_b = rho_M * (x[1] - v_new) * u
+                energies[3] += 0.5 * rho_M * (x[1] * x[1] - v_new * v_new) - work_b
+                energies[4] += work_b
+                x[1] = v_new
+            i_inf = (V - G_b * u) / R
+            if x[1] == u and (s * x[2] > 0.0 or (s * x[2] == 0.0 and s * i_inf > 0.0)):
+                # sticking: q = b + u tau, L dI/dt = V - R I - G_b u, until s I = 0
+                tau = rem
+                if s * i_inf < 0.0:
+                    tau = min(rem, L / R * np.log((x[2] - i_inf) / (-i_inf)))
+                decay = np.exp(-tau * R / L)
+                i_new = 0.0 if tau < rem else i_inf + (x[2] - i_inf) * decay
+                charge = i_inf * tau + (x[2] - i_inf) * (L / R) * (1.0 - decay)
+                e_in = V * charge
+                work_b = G_b * u * charge
+                _add(energies, charge, e_in,
+                     e_in - work_b - 0.5 * L * (i_new * i_new - x[2] * x[2]))
+                energies[4] += work_b
+                x[0] = b + u * tau
+                x[2] = i_new
+                t += tau
+                events += 1
+                continue
+        # free flight that may reach a bound: find the first contact, if any
+        t_hit = -1.0
+        if events < 4 * MAX_EVENTS:
+            _free(x, V, rem, M, G_t, G_b, R, L, xt, work)
+            if _gap(xt, rem, lo_t, u_lo, hi_t, u_hi) > 0.0:
+                t_hit = rem
+            elif hi_t < np.inf and x[1] > u_hi and xt[1] < u_hi:
+                t_hit = _peak_contact(x, V, rem, u_hi, lo_t, u_lo, hi_t, u_hi, M, G_t,
+                                      G_b, R, L, xt, work)
+            elif lo_t > -np.inf and x[1] < u_lo and xt[1] > u_lo:
+                t_hit = _peak_contact(x, V, rem, u_lo, lo_t, u_lo, hi_t, u_hi, M, G_t,
+                                      G_b, R, L, xt, work)
+        if t_hit < 0.0:
+            c, e_in, loss = _free(x, V, rem, M, G_t, G_b, R, L, x, work)
+            _add(energies, c, e_in, loss)
+            return
+        tau = _first_crossing(x, V, t_hit, lo_t, u_lo, hi_t, u_hi, M, G_t, G_b, R, L, xt,
+                              work)
+        c, e_in, loss = _free(x, V, tau, M, G_t, G_b, R, L, x, work)
+        _add(energies, c, e_in, loss)
+        t += tau
+        events += 1

@@ -123,7 +123,8 @@ def joint_propagate(x, V, dt, M_eff, G_t, G_b, R, L, k_lim, b_lim, q_anchor, out
     k_lim, b_lim, q_anchor : float
         Limit spring (N/m or N m/rad) and damper (N s/m or N m s/rad), held over the
         step, and the spring's rest point: ``F_limit = k_lim (q - q_anchor) + b_lim
-        qdot`` (``joint_limits.limit_penalty``); zeros when the limit is inactive.
+        qdot`` (a penalty limit; the closed loop treats its limits as constraints,
+        ``joint_limits.limited_segment``, and passes zeros).
     out3 : ndarray, shape (3,)
         Overwritten with the state at ``t + dt``; may alias ``x``.
     work : ndarray, shape (8, 3, 4)

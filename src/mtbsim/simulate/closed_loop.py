@@ -3,9 +3,11 @@
 Two rates. The controllers and the motors advance in steps ``h`` (``control.sample_time``):
 at each step the controllers sample the measurements, the PWM comparison of eq. (17) is
 resolved exactly into on/off segments, and each joint's linear electromechanical ODE
-(eqs. 8-9 with the limit spring-damper of eqs. 10-12) is propagated exactly over every
-segment. The swimmer advances by classical RK4 in steps ``H = m h`` (``simulation.dt``):
-its first stage is evaluated at the step's start with the magnet where it is; the
+(eqs. 8-9) is propagated exactly over every segment, against its limits (eqs. 10-12):
+unilateral constraints that move with the swimmer, impacts and releases found within
+the segment (``physics.joint_limits``). The swimmer advances by classical RK4 in steps
+``H = m h`` (``simulation.dt``): its first stage is evaluated at the step's start with
+the magnet where it is; the
 controllers of the step then see the swimmer's pose extrapolated linearly from that
 stage (position and yaw, with their exact rates), the joints advance, and the remaining
 stages use the magnet pose at the middle (mean of the joint values at the step's start
@@ -28,9 +30,14 @@ from mtbsim.control.pwm import (
 )
 from mtbsim.control.reference import reference_eval
 from mtbsim.physics.dh import forward_kinematics, ppr_ik_apply
-from mtbsim.physics.joint_limits import limit_penalty, limit_penalty_angle
+from mtbsim.physics.joint_limits import (
+    N_LIMIT_ENERGIES,
+    limit_bounds,
+    limit_bounds_angle,
+    limited_segment,
+)
 from mtbsim.physics.linalg import wrap_angle
-from mtbsim.physics.motor import joint_propagate, joint_propagate_mapped
+from mtbsim.simulate.swimmer_run import wall_gap
 from mtbsim.simulate.swimmer_step import (
     N_STATE,
     body_yaw,
@@ -39,11 +46,13 @@ from mtbsim.simulate.swimmer_step import (
     yaw_rate,
 )
 
-N_METRICS = 23
+N_METRICS = 38
 """Accumulators: [0:2] max |e_x|, |e_y|; [2:4] sum e_x^2, e_y^2; [4] max |e_theta|;
 [5] sum e_theta^2; [6] number of error samples; [7:10] peak |I|; [10:13] on-time;
-[13:16] electrical energy in; [16:19] dissipated energy; [19] simulated time;
-[20:23] charge int I dt."""
+[13:16] electrical energy in; [16:19] resistive loss; [19] simulated time;
+[20:23] charge int I dt; [23:26] limit impact loss; [26:29] work done on the moving
+limits; [29:32] stored joint energy at the start, [32:35] at the end; [35:38] min,
+max and final wall gap (per swimmer step)."""
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -60,8 +69,12 @@ def _magnet_pose(A, q, T, centre, R_mag):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _drive_joint(j, t, h, tau, x, q_target, A, duty, seg, work, acc):
-    """Advance joint ``j`` over ``[t, t + h)`` under the PWM voltage of command ``tau``."""
+def _drive_joint(j, t, h, tau, x, q_target, rate, A, duty, seg, work, acc, en, xt):
+    """Advance joint ``j`` over ``[t, t + h)`` under the PWM voltage of command ``tau``,
+    against its limits at the swimmer's coordinate ``q_target`` moving at ``rate``.
+
+    Returns ``int V dt`` over the step (V s).
+    """
     d_cmd = pwm_signed_duty(tau, A.tau_max)
     if A.pwm_mode == PWM_LATCHED:
         n = pwm_segments_latched(t, h, duty[j], d_cmd, A.f_pwm, seg)
@@ -69,43 +82,47 @@ def _drive_joint(j, t, h, tau, x, q_target, A, duty, seg, work, acc):
     else:
         n = pwm_segments(t, h, d_cmd, A.f_pwm, seg)
         duty[j] = d_cmd
-    k_a, b_a, anchor = 0.0, 0.0, 0.0
+    lo, hi, u_lo, u_hi = -np.inf, np.inf, 0.0, 0.0
     if A.limits:
         if j == 2:
-            k_a, b_a, anchor = limit_penalty_angle(x[0], x[1], q_target, A.lead[j],
-                                                   A.k_lim[j], A.b_lim[j], A.side_rule,
-                                                   A.damping_rule)
+            lo, hi, u_lo, u_hi = limit_bounds_angle(x[0], q_target, rate, A.lead[j],
+                                                    A.side_rule)
         else:
-            k_a, b_a, anchor = limit_penalty(x[0], x[1], q_target, A.lead[j], A.k_lim[j],
-                                             A.b_lim[j], A.side_rule, A.damping_rule)
-    # a precomputed one-step map serves full-length segments in a mode it was made for
-    mode = -1
-    if k_a == 0.0 and b_a == 0.0:
-        mode = 0
-    elif k_a == A.k_lim[j] and b_a == A.b_lim[j]:
-        mode = 1
-    v_mean = 0.0
+            lo, hi, u_lo, u_hi = limit_bounds(q_target, rate, A.lead[j], A.side_rule, 0.0)
+        if lo + u_lo * h > hi + u_hi * h:  # the ends would cross: hold them this step
+            u_lo, u_hi = 0.0, 0.0
+    v_int = 0.0
+    t_seg = 0.0
     for s in range(n):
         dur = seg[s, 0]
         V = seg[s, 1] * A.v_supply
-        if mode >= 0 and abs(dur - h) <= 1e-12 * h:
-            charge, e_in, e_loss = joint_propagate_mapped(
-                x, V, dur, A.Phi[j, mode], A.g[j, mode], A.M_eff[j], A.G_t[j], A.G_b[j],
-                A.resistance, A.inductance, k_a, anchor, x)
-        else:
-            charge, e_in, e_loss = joint_propagate(x, V, dur, A.M_eff[j], A.G_t[j],
-                                                   A.G_b[j], A.resistance, A.inductance,
-                                                   k_a, b_a, anchor, x, work)
+        for k in range(N_LIMIT_ENERGIES):
+            en[k] = 0.0
+        limited_segment(x, V, dur, t_seg, lo, u_lo, hi, u_hi, A.restitution[j],
+                        A.t_contact[j], A.M_eff[j], A.G_t[j], A.G_b[j], A.resistance,
+                        A.inductance, A.Phi[j], A.g[j], h, en, xt, work)
+        t_seg += dur
         if seg[s, 1] != 0.0:
             acc[10 + j] += dur
-        acc[13 + j] += e_in
-        acc[16 + j] += e_loss
-        acc[20 + j] += charge
-        v_mean += V * dur / h
+        acc[20 + j] += en[0]
+        acc[13 + j] += en[1]
+        acc[16 + j] += en[2]
+        acc[23 + j] += en[3]
+        acc[26 + j] += en[4]
+        v_int += V * dur
         # |I| is extremal at the switching instants (L/R >> PWM period): track it there
         if abs(x[2]) > acc[7 + j]:
             acc[7 + j] = abs(x[2])
-    return v_mean
+    return v_int
+
+
+@njit(cache=True, error_model="numpy")
+def _stored_energy(A, joints, acc, first):
+    """Stored energy ``rho M qdot^2/2 + L I^2/2`` of each joint (J) into ``acc``."""
+    for j in range(3):
+        rho = A.G_b[j] / A.G_t[j]
+        acc[first + j] = (0.5 * rho * A.M_eff[j] * joints[j, 1] ** 2
+                          + 0.5 * A.inductance * joints[j, 2] ** 2)
 
 
 class LoopState(NamedTuple):
@@ -113,8 +130,9 @@ class LoopState(NamedTuple):
 
     ``y`` swimmer state (7,); ``joints`` ``[q, qdot, I]`` of ``[d1, d2, theta3]``
     (3, 3); ``pid_x``, ``pid_y``, ``cascade`` controller states; ``duty`` latched or last
-    signed PWM duties (3,); ``v_mean`` mean voltages of the last control step (3,);
-    ``tau`` last controller outputs (3,); ``yaw`` the unwrapped swimmer yaw (1,);
+    signed PWM duties (3,); ``v_int`` ``int V dt`` of each joint since the last
+    output row and that time (4,); ``tau`` last controller outputs (3,); ``yaw`` the
+    unwrapped swimmer yaw (1,);
     ``step`` the swimmer-step counter (1,); ``acc`` the metric accumulators
     (``N_METRICS``,).
     """
@@ -125,7 +143,7 @@ class LoopState(NamedTuple):
     pid_y: np.ndarray
     cascade: np.ndarray
     duty: np.ndarray
-    v_mean: np.ndarray
+    v_int: np.ndarray
     tau: np.ndarray
     yaw: np.ndarray
     step: np.ndarray
@@ -134,21 +152,26 @@ class LoopState(NamedTuple):
 
 def init_state(y0, joints0) -> LoopState:
     """Initial closed-loop state: swimmer ``y0`` (7,), joints ``joints0`` (3, 3)."""
+    acc = np.zeros(N_METRICS)
+    acc[35], acc[36] = np.inf, -np.inf
     return LoopState(
         y=np.array(y0, float), joints=np.array(joints0, float), pid_x=pid_init(),
-        pid_y=pid_init(), cascade=cascade_init(), duty=np.zeros(3), v_mean=np.zeros(3),
+        pid_y=pid_init(), cascade=cascade_init(), duty=np.zeros(3), v_int=np.zeros(4),
         tau=np.zeros(3), yaw=np.array([body_yaw(np.asarray(y0, float)[3:7])]),
-        step=np.zeros(1, np.int64), acc=np.zeros(N_METRICS),
+        step=np.zeros(1, np.int64), acc=acc,
     )
 
 
 @njit(cache=True, error_model="numpy")
-def _record(row, t0, ref, S, spec, B, out):
+def _record(row, t0, ref, S, spec, B, gap, out):
     (o_t, o_pos, o_quat, o_yaw, o_ref, o_field, o_q, o_qd, o_i, o_v, o_duty,
-     o_mag, o_mag_yaw, o_tau) = out
+     o_mag, o_mag_yaw, o_tau, o_gap) = out
     o_t[row] = t0
     o_ref[row] = ref
     o_yaw[row] = S.yaw[0]
+    o_gap[row] = gap
+    # the switched voltage as its mean over the output interval (0 at the first row)
+    span = S.v_int[3]
     for i in range(3):
         o_pos[row, i] = S.y[i]
         o_field[row, i] = B[i]
@@ -156,12 +179,21 @@ def _record(row, t0, ref, S, spec, B, out):
         o_q[row, i] = S.joints[i, 0]
         o_qd[row, i] = S.joints[i, 1]
         o_i[row, i] = S.joints[i, 2]
-        o_v[row, i] = S.v_mean[i]
+        o_v[row, i] = S.v_int[i] / span if span > 0.0 else 0.0
+        S.v_int[i] = 0.0
         o_duty[row, i] = S.duty[i]
         o_tau[row, i] = S.tau[i]
+    S.v_int[3] = 0.0
     for i in range(4):
         o_quat[row, i] = S.y[3 + i]
     o_mag_yaw[row] = S.joints[2, 0]
+
+
+@njit(cache=True, error_model="numpy")
+def _accumulate_gap(acc, gap):
+    acc[35] = min(acc[35], gap)
+    acc[36] = max(acc[36], gap)
+    acc[37] = gap
 
 
 @njit(cache=True, error_model="numpy")
@@ -216,6 +248,7 @@ def advance(S, n_steps, every, H, m, phase0, spec, spec_end, P, W, A, out):
     work = np.empty((8, 3, 4))
     seg = np.zeros((int(np.ceil(h * A.f_pwm)) * 2 + 4, 2))
     q_target, q_start, q_mid = np.zeros(3), np.zeros(3), np.zeros(3)
+    rate, en, xt = np.zeros(3), np.zeros(N_LIMIT_ENERGIES), np.zeros(3)
     cgains = A.gains[0:5].copy()
     rows = 0
     while True:
@@ -225,20 +258,27 @@ def advance(S, n_steps, every, H, m, phase0, spec, spec_end, P, W, A, out):
             q_start[i] = joints[i, 0]
         _magnet_pose(A, q_start, T, spec.centre, spec.R_mag)
         swimmer_rhs(t0, y, phase0, spec, P, W, B, G, H, v, k4[0])
+        gap = wall_gap(P, W) if P.wall else np.inf
         ref = reference_eval(A.ref_kind, A.ref_params, t0)
         if step % every == 0:
             if rows == capacity:
                 return rows, False
-            _record(rows, t0, ref, S, spec, B, out)
+            _record(rows, t0, ref, S, spec, B, gap, out)
             rows += 1
+        _accumulate_gap(acc, gap)
         if step > 0:
             _accumulate(acc, y[0] - spec.centre[0], y[1] - spec.centre[1], ref - S.yaw[0])
+        else:
+            _stored_energy(A, joints, acc, 29)
         if step == n_steps:
             acc[19] = n_steps * H
+            _stored_energy(A, joints, acc, 32)
             return rows, True
         # controllers and drives at rate h; the swimmer's pose is extrapolated from t0
+        # (the limits move with it: their rates are the same linear map of its rates)
         yaw = S.yaw[0]
         yaw_dot = yaw_rate(y[3:7], v[3:6])
+        ppr_ik_apply(A.ik, A.ik[0] + v[0], A.ik[1] + v[1], yaw_dot, rate)
         for sub in range(m):
             dt_sub = sub * h
             t = t0 + dt_sub
@@ -252,8 +292,9 @@ def advance(S, n_steps, every, H, m, phase0, spec, spec_end, P, W, A, out):
             S.tau[2] = cascade_step(S.cascade, ref_t - q_target[2], joints[2, 1],
                                     joints[2, 2], h, cgains)
             for j in range(3):
-                S.v_mean[j] = _drive_joint(j, t, h, S.tau[j], joints[j], q_target[j], A,
-                                           S.duty, seg, work, acc)
+                S.v_int[j] += _drive_joint(j, t, h, S.tau[j], joints[j], q_target[j],
+                                           rate[j], A, S.duty, seg, work, acc, en, xt)
+            S.v_int[3] += h
         # remaining RK4 stages with the magnet at its mid- and end-of-step poses
         for i in range(3):
             q_mid[i] = 0.5 * (q_start[i] + joints[i, 0])

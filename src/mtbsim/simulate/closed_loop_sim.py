@@ -30,11 +30,31 @@ def setup(scenario: Scenario):
     return P, W, A, joints, specs
 
 
+def _gap_or_none(value: float):
+    return float(value) if np.isfinite(value) else None
+
+
 def metrics(acc: np.ndarray) -> dict:
-    """The paper's metrics from the run's accumulators (SI units in the key names)."""
+    """The paper's metrics from the run's accumulators (SI units in the key names).
+
+    Energies (J): ``electrical_energy_J`` is ``int V I dt`` of the three drives;
+    ``dissipated_energy_J`` the resistive loss plus the limits' impact loss;
+    ``limit_work_J`` the work the joints did on their moving limits (negative: the
+    limits did work on the joints); ``energy_stored_change_J`` the change of the joints'
+    kinetic and the windings' magnetic energy. ``energy_balance_error_rel`` is
+    ``|in - dissipated - limit work - stored change|`` over the largest of
+    ``|in|, |dissipated|, |limit work|`` (docs/model.md).
+    """
     n = max(acc[6], 1.0)
     T = acc[19]
     per_joint = lambda a: dict(zip(JOINTS, map(float, a), strict=True))  # noqa: E731
+    e_in = float(np.sum(acc[13:16]))
+    resistive = float(np.sum(acc[16:19]))
+    impact = float(np.sum(acc[23:26]))
+    work = float(np.sum(acc[26:29]))
+    stored = float(np.sum(acc[32:35]) - np.sum(acc[29:32]))
+    dissipated = resistive + impact
+    scale = max(abs(e_in), abs(dissipated), abs(work), 1e-300)
     return {
         "simulated_time_s": float(T),
         "position_error_max_m": {"x": float(acc[0]), "y": float(acc[1])},
@@ -44,7 +64,15 @@ def metrics(acc: np.ndarray) -> dict:
         "heading_error_rms_rad": float(np.sqrt(acc[5] / n)),
         "motor_current_peak_A": per_joint(acc[7:10]),
         "pwm_active_fraction": per_joint(acc[10:13] / T),
-        "electrical_energy_J": float(np.sum(acc[13:16])),
+        "electrical_energy_J": e_in,
         "electrical_energy_per_joint_J": per_joint(acc[13:16]),
-        "dissipated_energy_J": float(np.sum(acc[16:19])),
+        "dissipated_energy_J": dissipated,
+        "resistive_loss_J": resistive,
+        "limit_impact_loss_J": impact,
+        "limit_work_J": work,
+        "energy_stored_change_J": stored,
+        "energy_balance_error_rel": abs(e_in - dissipated - work - stored) / scale,
+        "min_wall_gap_m": _gap_or_none(acc[35]),
+        "max_wall_gap_m": _gap_or_none(acc[36]),
+        "final_wall_gap_m": _gap_or_none(acc[37]),
     }

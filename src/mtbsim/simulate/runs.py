@@ -18,7 +18,12 @@ from mtbsim.simulate.orientation import quaternion_from_ypr
 
 
 class SimulationError(RuntimeError):
-    """A run whose state stopped being finite (a step too large for the parameters)."""
+    """A run whose state stopped being finite (a step too large for the parameters) or
+    whose energy balance does not close."""
+
+
+ENERGY_BALANCE_TOLERANCE = 1e-6
+"""Largest relative energy-balance error a closed-loop run may end with."""
 
 
 class Series(NamedTuple):
@@ -44,13 +49,14 @@ _QUAT = Series("swimmer_orientation", ("wxyz",), float, "1",
 _YAW = Series("swimmer_yaw", (), float, "rad", "yaw of the body axis, unwrapped")
 _FIELD = Series("field_at_swimmer", ("xyz",), float, "T",
                 "magnetic flux density at the head centre")
+_GAP = Series("wall_gap", (), float, "m", "smallest body-wall distance (inf: no wall)")
 
 SWIMMER_SERIES = (
     TIME, _POS, _QUAT, _YAW, _FIELD,
     Series("swimmer_velocity", ("xyz",), float, "m/s", "head-centre velocity, lab frame"),
     Series("swimmer_angular_velocity", ("xyz",), float, "rad/s",
            "body angular velocity, lab frame"),
-    Series("wall_gap", (), float, "m", "smallest body-wall distance (inf: no wall)"),
+    _GAP,
     Series("contact_points", (), np.int64, "1", "number of penetrating samples"),
 )
 """Series of a swimmer-alone run, in the order the kernel fills them."""
@@ -64,12 +70,16 @@ CLOSED_LOOP_SERIES = (
     Series("joint_velocity", ("joint",), float, "m/s, m/s, rad/s", "joint velocities"),
     Series("motor_current", ("joint",), float, "A", "motor winding currents"),
     Series("motor_voltage", ("joint",), float, "V",
-           "terminal voltage averaged over the last control step"),
+           "terminal voltage (switched) averaged over the output interval ending at the "
+           "sample (0 at t = 0)"),
     Series("pwm_duty", ("joint",), float, "1",
-           "signed PWM duty sgn(tau) chi of the last control step (eq. 17)"),
+           "signed PWM duty command sgn(tau) chi of the last control step (eq. 17), "
+           "sampled"),
     Series("magnet_position", ("xyz",), float, "m", "magnet centre, lab frame"),
     Series("magnet_yaw", (), float, "rad", "magnet heading theta3"),
-    Series("control_output", ("joint",), float, "1", "controller output tau (eqs. 13-16)"),
+    Series("control_output", ("joint",), float, "1",
+           "controller output tau (eqs. 13-16) of the last control step, sampled"),
+    _GAP,
 )
 """Series of a closed-loop run, in the order the kernel fills them."""
 
@@ -93,6 +103,7 @@ class _SwimmerMetrics:
         self.first = None
         self.last = None
         self.min_gap = np.inf
+        self.max_gap = -np.inf
 
     def update(self, chunk):
         vel, quat = chunk["swimmer_velocity"], chunk["swimmer_orientation"]
@@ -108,6 +119,7 @@ class _SwimmerMetrics:
             self.first = {k: chunk[k][0] for k in row}
         self.last = row
         self.min_gap = min(self.min_gap, float(np.min(chunk["wall_gap"])))
+        self.max_gap = max(self.max_gap, float(np.max(chunk["wall_gap"])))
 
     def result(self) -> dict:
         duration = float(self.last["time"] - self.first["time"])
@@ -122,6 +134,7 @@ class _SwimmerMetrics:
             "final_height_m": float(self.last["swimmer_position"][2]),
             "final_wall_gap_m": gap if wall else None,
             "min_wall_gap_m": self.min_gap if wall else None,
+            "max_wall_gap_m": self.max_gap if wall else None,
             "displacement_m": float(np.linalg.norm(self.last["swimmer_position"]
                                                    - self.first["swimmer_position"])),
         }
@@ -187,7 +200,17 @@ class Run:
                     "parameters")
             if self.scenario.mode == "swimmer":
                 self._summary.update(chunk)
+            elif self._done:
+                self._check_energy_balance()
             yield chunk
+
+    def _check_energy_balance(self):
+        error = self._metrics()["energy_balance_error_rel"]
+        if not error <= ENERGY_BALANCE_TOLERANCE:
+            raise SimulationError(
+                f"the closed loop's energy balance does not close (relative error "
+                f"{error:.3g} > {ENERGY_BALANCE_TOLERANCE:g}): the joint and limit model "
+                "created or lost energy; please report the scenario")
 
     def metrics(self) -> dict:
         """Scalar summaries (SI units in the key names); after ``chunks`` is exhausted."""

@@ -30,7 +30,7 @@ def init_state(y0) -> SwimmerState:
 
 
 @njit(cache=True)
-def _gap(P, W):
+def wall_gap(P, W):
     """Smallest distance (m) from the body surface to the wall after an evaluation."""
     g = W.low[2] - P.z_wall
     for s in range(P.n_segments):
@@ -53,7 +53,7 @@ def _record(row, t, S, phase0, spec, P, W, B, G, v, dy, out):
     for i in range(4):
         quat[row, i] = S.y[3 + i]
     yaws[row] = S.yaw[0]
-    gap[row] = _gap(P, W) if P.wall else np.inf
+    gap[row] = wall_gap(P, W) if P.wall else np.inf
     contacts[row] = n
 
 
