@@ -112,7 +112,7 @@ def _flat(metrics):
     for key, value in metrics.items():
         if isinstance(value, dict):
             out.update({f"{key}.{k}": v for k, v in value.items()})
-        elif key != "wall_time_s":
+        else:
             out[key] = value
     return out
 

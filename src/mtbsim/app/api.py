@@ -1,39 +1,117 @@
 """The public entry points: ``simulate`` one scenario, ``simulate_many`` in parallel."""
 
+import json
+import math
 import os
+import platform
+import subprocess
+import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
+from datetime import UTC, datetime
+from importlib import metadata
 from pathlib import Path
 
+import h5netcdf
+import numpy as np
+
 from mtbsim import __version__
-from mtbsim.app.config import scenario_to_toml
+from mtbsim.app.config import load_scenario, scenario_to_toml
 from mtbsim.app.netcdf import dataset_from_chunks, stream_to_netcdf
 from mtbsim.app.result import Result
 from mtbsim.model.scenario import Scenario
-from mtbsim.simulate.runs import Run
+from mtbsim.simulate.runs import (
+    CLOSED_LOOP_SERIES,
+    COORDS,
+    SWIMMER_SERIES,
+    Run,
+    step_counts,
+)
+
+DEPENDENCIES = ("numpy", "numba", "llvmlite", "xarray", "h5netcdf", "h5py", "pydantic",
+                "matplotlib", "tomli-w")
+"""Packages whose versions the provenance records."""
 
 
-def provenance(scenario: Scenario) -> dict:
-    """Attributes that make a result self-describing."""
+def _git_commit() -> str | None:
+    """Commit of the source tree when mtbsim runs from a git checkout (``-dirty`` when
+    tracked files differ from it); None otherwise."""
+    package = Path(__file__).resolve().parents[1]
+
+    def git(*args) -> str:
+        return subprocess.run(["git", "-C", str(package), *args], capture_output=True,
+                              text=True, timeout=10, check=True).stdout.strip()
+
+    try:
+        top, commit = git("rev-parse", "--show-toplevel", "HEAD").split()
+        if Path(top).resolve() / "src" / "mtbsim" != package:
+            return None  # an installed copy inside some other repository
+        dirty = git("status", "--porcelain", "--untracked-files=no")
+    except (OSError, ValueError, subprocess.SubprocessError):
+        return None
+    return commit + ("-dirty" if dirty else "")
+
+
+def run_information() -> dict:
+    """Provenance of a run about to start: date (UTC), host, platform, command line,
+    the versions of Python, mtbsim and its dependencies, and the git commit of the
+    sources when there is one. :func:`simulate` adds ``wall_time_s``."""
+    versions = {}
+    for name in DEPENDENCIES:
+        try:
+            versions[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            continue
+    return {"date_utc": datetime.now(UTC).isoformat(timespec="seconds"),
+            "host": platform.node(), "platform": platform.platform(),
+            "command": sys.argv, "python": platform.python_version(),
+            "mtbsim_version": __version__, "git_commit": _git_commit(),
+            "dependencies": versions}
+
+
+def dataset_attributes(scenario: Scenario, information: dict) -> dict:
+    """Global attributes that make a result self-describing: version, scenario, seed,
+    mode and the provenance as JSON text (``provenance``)."""
     return {"mtbsim_version": __version__, "scenario_name": scenario.name,
             "scenario_toml": scenario_to_toml(scenario), "seed": scenario.simulation.seed,
-            "mode": scenario.mode}
+            "mode": scenario.mode, "provenance": json.dumps(information)}
 
 
-def simulate(scenario: Scenario, stream_to: str | Path | None = None) -> Result:
+def output_bytes(scenario: Scenario) -> int:
+    """Size of a run's time series on disk, bytes: rows x bytes per row of its series
+    (uncompressed, as written; the file adds chunk rounding and a few kB of metadata)."""
+    sim = scenario.simulation
+    n_steps, every = step_counts(sim.duration, sim.dt, sim.output_interval)
+    rows = n_steps // every + 1  # as in Run
+    series = CLOSED_LOOP_SERIES if scenario.mode == "closed-loop" else SWIMMER_SERIES
+    per_row = sum(np.dtype(s.dtype).itemsize * math.prod(len(COORDS[d]) for d in s.dims)
+                  for s in series)
+    return rows * per_row
+
+
+def simulate(scenario: Scenario | str | Path, stream_to: str | Path | None = None) -> Result:
     """Run a scenario and return its :class:`~mtbsim.app.result.Result`.
 
     Parameters
     ----------
-    scenario : Scenario
-        From :func:`mtbsim.load_scenario`.
+    scenario : Scenario, str or Path
+        From :func:`mtbsim.load_scenario`, or a preset name or TOML file to load.
     stream_to : path, optional
         Write the time series to this NetCDF file as they are produced (for long runs);
         the result's dataset is then opened lazily from it. Default: in memory.
+
+    Notes
+    -----
+    The wall time goes into ``Result.provenance`` and into the ``wall_time_s``
+    attribute of the dataset, never into the metrics (identical runs give identical
+    metrics).
     """
+    if not isinstance(scenario, Scenario):
+        scenario = load_scenario(scenario)
+    information = run_information()
     start = time.perf_counter()
     run = Run(scenario)
-    attrs = provenance(scenario)
+    attrs = dataset_attributes(scenario, information)
     if stream_to is None:
         dataset = dataset_from_chunks(run.series, run.chunks(), attrs)
     else:
@@ -44,8 +122,13 @@ def simulate(scenario: Scenario, stream_to: str | Path | None = None) -> Result:
             raise
         dataset = None  # opened lazily from the file
     metrics = run.metrics()
-    metrics["wall_time_s"] = time.perf_counter() - start
-    return Result(dataset, metrics, scenario, path=stream_to)
+    information["wall_time_s"] = time.perf_counter() - start
+    if dataset is None:
+        with h5netcdf.File(stream_to, "a") as f:
+            f.attrs["wall_time_s"] = information["wall_time_s"]
+    else:
+        dataset.attrs["wall_time_s"] = information["wall_time_s"]
+    return Result(dataset, metrics, scenario, path=stream_to, provenance=information)
 
 
 def _metrics_only(scenario: Scenario) -> dict:
@@ -55,11 +138,26 @@ def _metrics_only(scenario: Scenario) -> dict:
     return run.metrics()
 
 
-def _one_step(scenario: Scenario) -> Scenario:
-    """The same scenario shortened to one swimmer step (to load its kernels)."""
-    dt = scenario.simulation.dt
-    sim = scenario.simulation.model_copy(update={"duration": dt, "output_interval": dt})
+def _first_steps(scenario: Scenario, steps: int = 1) -> Scenario:
+    """The same scenario shortened to its first swimmer steps (one: to load its
+    kernels)."""
+    sim = scenario.simulation
+    duration = steps * sim.dt
+    sim = sim.model_copy(update={"duration": duration,
+                                 "output_interval": min(sim.output_interval, duration)})
     return scenario.model_copy(update={"simulation": sim})
+
+
+def expected_wall_time(scenario: Scenario, steps: int = 2000) -> float:
+    """Wall time of a whole run on this machine, s, extrapolated from a run of its
+    first ``steps`` swimmer steps (timed after one step that loads the kernels)."""
+    sim = scenario.simulation
+    n_steps = step_counts(sim.duration, sim.dt, sim.output_interval)[0]
+    steps = min(steps, n_steps)
+    _metrics_only(_first_steps(scenario))
+    start = time.perf_counter()
+    _metrics_only(_first_steps(scenario, steps))
+    return (time.perf_counter() - start) * n_steps / steps
 
 
 def simulate_many(scenarios, workers: int | None = None, keep_series: bool = True) -> list:
@@ -67,7 +165,8 @@ def simulate_many(scenarios, workers: int | None = None, keep_series: bool = Tru
 
     Parameters
     ----------
-    scenarios : iterable of Scenario
+    scenarios : iterable of Scenario, str or Path
+        Scenarios, or preset names or TOML files to load.
     workers : int, optional
         Processes; default: the number of cores available to this process.
     keep_series : bool
@@ -79,13 +178,13 @@ def simulate_many(scenarios, workers: int | None = None, keep_series: bool = Tru
     list
         One entry per scenario, in order.
     """
-    scenarios = list(scenarios)
+    scenarios = [s if isinstance(s, Scenario) else load_scenario(s) for s in scenarios]
     workers = workers or len(os.sched_getaffinity(0))
     if workers == 1 or len(scenarios) == 1:
         fn = simulate if keep_series else _metrics_only
         return [fn(s) for s in scenarios]
     # load the compiled kernels once here: the forked workers inherit them
     for mode in {s.mode: s for s in scenarios}.values():
-        _metrics_only(_one_step(mode))
+        _metrics_only(_first_steps(mode))
     with ProcessPoolExecutor(max_workers=min(workers, len(scenarios))) as pool:
         return list(pool.map(simulate if keep_series else _metrics_only, scenarios))

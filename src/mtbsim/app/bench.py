@@ -147,7 +147,8 @@ def long_run_memory(rows: list, duration: float = 60.0) -> None:
     with tempfile.TemporaryDirectory() as tmp:
         for figures in (False, True):
             cmd = [sys.executable, "-m", "mtbsim.app.cli", "run", "paper-i", "--duration",
-                   str(duration), "--out", tmp, *(() if figures else ("--no-figures",))]
+                   str(duration), "--out", tmp, "--force",
+                   *(() if figures else ("--no-figures",))]
             wall, peak = _run_measured(cmd)
             label = "with figures" if figures else "no figures"
             rows.append((f"{duration:g} s paper-i run, 1 kHz output, {label}: peak RSS",
@@ -159,7 +160,7 @@ def startup(rows: list) -> None:
     """``mtbsim run paper-i --duration 0.1`` with numba's cache warm (best of 3)."""
     with tempfile.TemporaryDirectory() as tmp:
         cmd = [sys.executable, "-m", "mtbsim.app.cli", "run", "paper-i", "--duration",
-               "0.1", "--out", tmp]
+               "0.1", "--out", tmp, "--force"]
         _run_measured(cmd)
         t = min(_run_measured(cmd)[0] for _ in range(3))
         rows.append(("start-up: mtbsim run paper-i --duration 0.1 (cache warm)", t, "s"))

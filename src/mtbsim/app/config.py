@@ -46,6 +46,8 @@ def _read_toml(name_or_path: str | Path) -> dict:
 
 
 def _set_dotted(tree: dict, key: str, value) -> None:
+    """Set the dotted ``key``; a table (dict) value is merged key by key into a table
+    already there, so ``simulation={"duration": 2}`` keeps the other simulation keys."""
     parts = key.split(".")
     node = tree
     for part in parts[:-1]:
@@ -53,7 +55,11 @@ def _set_dotted(tree: dict, key: str, value) -> None:
         if not isinstance(child, dict):
             raise ConfigError(f"{key}: {part!r} is not a table")
         node = child
-    node[parts[-1]] = value
+    if isinstance(value, dict) and isinstance(node.get(parts[-1]), dict):
+        for sub_key, sub_value in value.items():
+            _set_dotted(tree, f"{key}.{sub_key}", sub_value)
+    else:
+        node[parts[-1]] = value
 
 
 def parse_assignment(text: str) -> tuple[str, object]:
@@ -121,7 +127,9 @@ def load_scenario(name_or_path: str | Path, **overrides) -> Scenario:
         A preset name (see :func:`preset_names`) or a path to a TOML file.
     **overrides
         Dotted keys with values, e.g. ``**{"simulation.duration": 2.0}``; a plain
-        keyword such as ``name="x"`` sets a top-level key.
+        keyword such as ``name="x"`` sets a top-level key. A table (dict) value is
+        merged into the table it names: ``simulation={"duration": 2.0}`` changes the
+        duration and keeps the other simulation keys.
 
     Raises
     ------

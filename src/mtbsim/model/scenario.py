@@ -1,8 +1,9 @@
 """The scenario record: everything one simulation needs, validated and in SI."""
 
-from typing import Literal
+import re
+from typing import Annotated, Literal
 
-from pydantic import model_validator
+from pydantic import AfterValidator, model_validator
 
 from mtbsim.model.arm_params import Arm, Control
 from mtbsim.model.field_params import FieldSource, NoField
@@ -50,10 +51,24 @@ class Simulation(Record):
         return self
 
 
+NAME_LENGTH = 100
+"""Longest scenario name, characters (the result folder and its hidden siblings
+``.NAME.run.*`` must fit the 255-byte limit of common file systems)."""
+
+
+def _folder_name(name: str) -> str:
+    if (not re.fullmatch(r"[A-Za-z0-9._-]+", name) or name in (".", "..")
+            or len(name) > NAME_LENGTH):
+        raise ValueError(f"{name!r} is not a plain folder name (1 to {NAME_LENGTH} letters, "
+                         "digits, '.', '-' or '_'; not '.' or '..')")
+    return name
+
+
 class Scenario(Record):
     """A complete, resolved simulation scenario."""
 
-    name: str = "custom"
+    name: Annotated[str, AfterValidator(_folder_name)] = "custom"
+    """Name of the run; also the name of its result folder (``OUT/<name>``)."""
     description: str = ""
     mode: Literal["swimmer", "closed-loop"] = "swimmer"
     """swimmer: the swimmer alone in ``field``; closed-loop: the magnet on the arm,
