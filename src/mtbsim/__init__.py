@@ -11,10 +11,11 @@ __version__ = "0.1.0"
 
 from mtbsim.app.api import simulate, simulate_many
 from mtbsim.app.config import ConfigError, load_scenario, preset_names
+from mtbsim.app.plant import Plant
 from mtbsim.app.result import Result
 from mtbsim.simulate.runs import SimulationError
 
 __all__ = [
-    "ConfigError", "Result", "SimulationError", "__version__", "load_scenario", "preset_names",
-    "simulate", "simulate_many",
+    "ConfigError", "Plant", "Result", "SimulationError", "__version__", "load_scenario",
+    "preset_names", "simulate", "simulate_many",
 ]

@@ -7,6 +7,7 @@ from pathlib import Path
 
 from mtbsim import __version__
 from mtbsim.app.config import scenario_to_toml
+from mtbsim.app.controllers import load_controller
 from mtbsim.app.netcdf import dataset_from_chunks, stream_to_netcdf
 from mtbsim.app.result import Result
 from mtbsim.model.scenario import Scenario
@@ -20,7 +21,8 @@ def provenance(scenario: Scenario) -> dict:
             "mode": scenario.mode}
 
 
-def simulate(scenario: Scenario, stream_to: str | Path | None = None) -> Result:
+def simulate(scenario: Scenario, stream_to: str | Path | None = None,
+             controller=None) -> Result:
     """Run a scenario and return its :class:`~mtbsim.app.result.Result`.
 
     Parameters
@@ -30,9 +32,15 @@ def simulate(scenario: Scenario, stream_to: str | Path | None = None) -> Result:
     stream_to : path, optional
         Write the time series to this NetCDF file as they are produced (for long runs);
         the result's dataset is then opened lazily from it. Default: in memory.
+    controller : object, optional
+        For ``control.kind = "python"``: the controller object (``reset()``,
+        ``__call__(obs) -> command``); default: the one named by
+        ``control.controller``.
     """
     start = time.perf_counter()
-    run = Run(scenario)
+    if scenario.mode == "closed-loop" and scenario.control.kind == "python":
+        controller = controller or load_controller(scenario)
+    run = Run(scenario, controller=controller)
     attrs = provenance(scenario)
     if stream_to is None:
         dataset = dataset_from_chunks(run.series, run.chunks(), attrs)
@@ -49,7 +57,10 @@ def simulate(scenario: Scenario, stream_to: str | Path | None = None) -> Result:
 
 
 def _metrics_only(scenario: Scenario) -> dict:
-    run = Run(scenario)
+    controller = None
+    if scenario.mode == "closed-loop" and scenario.control.kind == "python":
+        controller = load_controller(scenario)
+    run = Run(scenario, controller=controller)
     for _ in run.chunks():
         pass
     return run.metrics()

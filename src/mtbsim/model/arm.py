@@ -4,6 +4,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from mtbsim.control.commands import COMMAND_LEVELS, CTRL_PAPER
 from mtbsim.control.pwm import PWM_CONTINUOUS, PWM_LATCHED
 from mtbsim.control.reference import (
     ramp_reference,
@@ -73,6 +74,7 @@ class ArmConsts(NamedTuple):
     T_f: float
     ref_kind: int
     ref_params: np.ndarray
+    ctrl_kind: int
 
 
 def reference_of(ref: Reference):
@@ -134,4 +136,6 @@ def make_arm_consts(arm: Arm, control: Control, origin) -> ArmConsts:
         v_supply=control.supply_voltage,
         pwm_mode=PWM_LATCHED if control.pwm_mode == "latched" else PWM_CONTINUOUS,
         T_f=control.derivative_filter, ref_kind=ref.kind, ref_params=ref.params.copy(),
+        ctrl_kind=(CTRL_PAPER if control.kind == "paper"
+                   else COMMAND_LEVELS[control.command]),
     )

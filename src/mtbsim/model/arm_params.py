@@ -178,6 +178,29 @@ class Reference(Record):
         return self
 
 
+class Reward(Record):
+    """Reward per controller period ``T`` of the Gymnasium environments (``mtbsim.gym``):
+    ``r = -[(heading e_theta^2 + position |e_xy|^2) T + energy E_in]``, with the errors
+    at the period's end (heading: reference minus swimmer yaw; position: swimmer minus
+    magnet, horizontal) and the electrical energy ``E_in`` spent during it."""
+
+    heading: float = 1.0
+    """Weight of the squared heading error, 1/(rad^2 s) (estimate: unit weight)."""
+    position: float = 1e8
+    """Weight of the squared magnet-swimmer offset, 1/(m^2 s) (estimate: 10 um of
+    offset costs as much as 0.1 rad of heading error)."""
+    energy: float = 1e-2
+    """Weight of the electrical energy, 1/J (estimate: 1 J costs as much as 0.1 rad of
+    heading error held for 1 s)."""
+
+    @model_validator(mode="after")
+    def _check(self):
+        for name, value in self:
+            if not 0.0 <= value < float("inf"):
+                raise ValueError(f"{name} must be a finite number >= 0")
+        return self
+
+
 class Control(Record):
     """Controllers and PWM drive, eqs. (13)-(17)."""
 
@@ -199,6 +222,24 @@ class Control(Record):
     """Step of the controllers and of the exact motor propagation, s (the swimmer
     step ``simulation.dt`` must be a whole multiple of it). Default: a quarter of
     the PWM period."""
+
+    kind: Literal["paper", "python"] = "paper"
+    """Who commands the drives: "paper", the compiled controllers of eqs. (13)-(16);
+    "python", an external controller (``controller``, or a :class:`mtbsim.Plant` user)
+    at the ``command`` level, once per ``period``."""
+    command: Literal["drive", "magnet"] = "magnet"
+    """python: the command level, "drive" (a signed PWM duty per joint in [-1, 1]) or
+    "magnet" (a desired magnet pose [x, y, yaw], tracked by the paper's x/y PID and the
+    cascade's inner PI stages); see ``mtbsim.control.commands``."""
+    controller: str | None = None
+    """python: the controller run by ``mtbsim run``, "package.module:ClassName" (an
+    object with ``reset()`` and ``__call__(obs) -> command``), importable from the
+    current folder or the Python path."""
+    period: Quantity("time", gt=0) = 0.01
+    """python: the controller period, s (a whole multiple of ``simulation.dt``).
+    Default: 100 Hz, a fast microscope camera's frame rate (estimate)."""
+    reward: Reward = Reward()
+    """python: weights of the reward that the Gymnasium environments return."""
 
     @field_validator("tau_max")
     @classmethod

@@ -79,4 +79,9 @@ class Scenario(Record):
             if abs(ratio - round(ratio)) > 1e-9 * ratio or round(ratio) < 1:
                 raise ValueError("simulation.dt must be a whole multiple of "
                                  "control.sample_time")
+            ratio = self.control.period / self.simulation.dt
+            if self.control.kind == "python" and (abs(ratio - round(ratio)) > 1e-9 * ratio
+                                                  or round(ratio) < 1):
+                raise ValueError("control.period must be a whole multiple of "
+                                 "simulation.dt")
         return self

@@ -18,6 +18,7 @@ import numpy as np
 from numba import njit
 
 from mtbsim.control.cascade import cascade_init, cascade_step
+from mtbsim.control.commands import CTRL_DRIVE, CTRL_MAGNET
 from mtbsim.control.pid import pid_init, pid_step
 from mtbsim.control.pwm import (
     PWM_LATCHED,
@@ -116,7 +117,10 @@ class LoopState(NamedTuple):
     signed PWM duties (3,); ``v_mean`` mean voltages of the last control step (3,);
     ``tau`` last controller outputs (3,); ``yaw`` the unwrapped swimmer yaw (1,);
     ``step`` the swimmer-step counter (1,); ``acc`` the metric accumulators
-    (``N_METRICS``,).
+    (``N_METRICS``,); ``command`` the external command (3,) read by the
+    ``CTRL_DRIVE`` and ``CTRL_MAGNET`` controller kinds; ``resume`` (1,) is 1 when
+    ``advance`` stopped at ``n_steps`` and the step's output row and error sample are
+    already taken (a later call with a larger ``n_steps`` continues from there).
     """
 
     y: np.ndarray
@@ -130,6 +134,8 @@ class LoopState(NamedTuple):
     yaw: np.ndarray
     step: np.ndarray
     acc: np.ndarray
+    command: np.ndarray
+    resume: np.ndarray
 
 
 def init_state(y0, joints0) -> LoopState:
@@ -138,7 +144,8 @@ def init_state(y0, joints0) -> LoopState:
         y=np.array(y0, float), joints=np.array(joints0, float), pid_x=pid_init(),
         pid_y=pid_init(), cascade=cascade_init(), duty=np.zeros(3), v_mean=np.zeros(3),
         tau=np.zeros(3), yaw=np.array([body_yaw(np.asarray(y0, float)[3:7])]),
-        step=np.zeros(1, np.int64), acc=np.zeros(N_METRICS),
+        step=np.zeros(1, np.int64), acc=np.zeros(N_METRICS), command=np.zeros(3),
+        resume=np.zeros(1, np.int64),
     )
 
 
@@ -215,7 +222,7 @@ def advance(S, n_steps, every, H, m, phase0, spec, spec_end, P, W, A, out):
     T = np.zeros((4, 4))
     work = np.empty((8, 3, 4))
     seg = np.zeros((int(np.ceil(h * A.f_pwm)) * 2 + 4, 2))
-    q_target, q_start, q_mid = np.zeros(3), np.zeros(3), np.zeros(3)
+    q_target, q_start, q_mid, q_cmd = np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(3)
     cgains = A.gains[0:5].copy()
     rows = 0
     while True:
@@ -226,16 +233,20 @@ def advance(S, n_steps, every, H, m, phase0, spec, spec_end, P, W, A, out):
         _magnet_pose(A, q_start, T, spec.centre, spec.R_mag)
         swimmer_rhs(t0, y, phase0, spec, P, W, B, G, H, v, k4[0])
         ref = reference_eval(A.ref_kind, A.ref_params, t0)
-        if step % every == 0:
-            if rows == capacity:
-                return rows, False
-            _record(rows, t0, ref, S, spec, B, out)
-            rows += 1
-        if step > 0:
-            _accumulate(acc, y[0] - spec.centre[0], y[1] - spec.centre[1], ref - S.yaw[0])
+        if S.resume[0] == 0:
+            if step % every == 0:
+                if rows == capacity:
+                    return rows, False
+                _record(rows, t0, ref, S, spec, B, out)
+                rows += 1
+            if step > 0:
+                _accumulate(acc, y[0] - spec.centre[0], y[1] - spec.centre[1],
+                            ref - S.yaw[0])
         if step == n_steps:
             acc[19] = n_steps * H
+            S.resume[0] = 1
             return rows, True
+        S.resume[0] = 0
         # controllers and drives at rate h; the swimmer's pose is extrapolated from t0
         yaw = S.yaw[0]
         yaw_dot = yaw_rate(y[3:7], v[3:6])
@@ -244,13 +255,23 @@ def advance(S, n_steps, every, H, m, phase0, spec, spec_end, P, W, A, out):
             t = t0 + dt_sub
             ppr_ik_apply(A.ik, y[0] + v[0] * dt_sub, y[1] + v[1] * dt_sub,
                          yaw + yaw_dot * dt_sub, q_target)
-            ref_t = reference_eval(A.ref_kind, A.ref_params, t)
-            S.tau[0] = pid_step(S.pid_y, q_target[0] - joints[0, 0], h, A.gains[7],
-                                A.gains[8], A.gains[10], A.T_f)
-            S.tau[1] = pid_step(S.pid_x, q_target[1] - joints[1, 0], h, A.gains[5],
-                                A.gains[6], A.gains[9], A.T_f)
-            S.tau[2] = cascade_step(S.cascade, ref_t - q_target[2], joints[2, 1],
-                                    joints[2, 2], h, cgains)
+            if A.ctrl_kind == CTRL_DRIVE:
+                for j in range(3):
+                    S.tau[j] = S.command[j] * A.tau_max
+            else:
+                if A.ctrl_kind == CTRL_MAGNET:
+                    ppr_ik_apply(A.ik, S.command[0], S.command[1], S.command[2], q_cmd)
+                    e_theta = q_cmd[2] - joints[2, 0]
+                else:
+                    for j in range(3):
+                        q_cmd[j] = q_target[j]
+                    e_theta = reference_eval(A.ref_kind, A.ref_params, t) - q_target[2]
+                S.tau[0] = pid_step(S.pid_y, q_cmd[0] - joints[0, 0], h, A.gains[7],
+                                    A.gains[8], A.gains[10], A.T_f)
+                S.tau[1] = pid_step(S.pid_x, q_cmd[1] - joints[1, 0], h, A.gains[5],
+                                    A.gains[6], A.gains[9], A.T_f)
+                S.tau[2] = cascade_step(S.cascade, e_theta, joints[2, 1], joints[2, 2], h,
+                                        cgains)
             for j in range(3):
                 S.v_mean[j] = _drive_joint(j, t, h, S.tau[j], joints[j], q_target[j], A,
                                            S.duty, seg, work, acc)

@@ -79,7 +79,8 @@ def step_counts(duration: float, dt: float, interval: float) -> tuple[int, int]:
     return max(1, round(duration / dt)), max(1, round(interval / dt))
 
 
-def _buffers(series, rows):
+def make_buffers(series, rows):
+    """Zeroed output arrays for ``rows`` rows of each series."""
     return tuple(np.zeros((rows, *(_SIZES[d] for d in s.dims)), s.dtype) for s in series)
 
 
@@ -142,7 +143,7 @@ class Run:
         The explicit state, advanced in place by ``chunks``.
     """
 
-    def __init__(self, scenario: Scenario, chunk_rows: int = 8192):
+    def __init__(self, scenario: Scenario, chunk_rows: int = 8192, controller=None):
         self.scenario = scenario
         self.chunk_rows = chunk_rows
         sim = scenario.simulation
@@ -151,7 +152,10 @@ class Run:
         init = scenario.initial
         y0 = np.concatenate([np.array(init.position, float),
                              quaternion_from_ypr(init.yaw, init.pitch, init.roll)])
-        if scenario.mode == "closed-loop":
+        if scenario.mode == "closed-loop" and scenario.control.kind == "python":
+            self.series = CLOSED_LOOP_SERIES
+            self._controlled_by(controller)
+        elif scenario.mode == "closed-loop":
             self.series = CLOSED_LOOP_SERIES
             P, W, A, joints0, specs = closed_loop_sim.setup(scenario)
             self.state = state = closed_loop.init_state(y0, joints0)
@@ -172,10 +176,46 @@ class Run:
             self._metrics = summary.result
         self._done = False
 
+    def _controlled_by(self, controller) -> None:
+        """Set up a run whose drives an external ``controller`` commands, one call
+        ``controller(obs) -> command`` per ``control.period`` (see ``simulate.plant``)."""
+        from mtbsim.simulate.plant import Plant
+
+        if controller is None:
+            raise ValueError("control.kind = 'python' needs a controller object")
+        plant = Plant(self.scenario, record=True)
+        obs = plant.reset()
+        controller.reset()
+        self.state = plant.S
+        pending = [plant.chunk()]  # the row at t = 0
+
+        def advance(out):
+            nonlocal obs
+            rows = 0
+            capacity = out[0].shape[0]
+            while True:
+                while pending:
+                    chunk = pending[0]
+                    n = min(capacity - rows, len(chunk["time"]))
+                    for s, a in zip(self.series, out, strict=True):
+                        a[rows:rows + n] = chunk[s.name][:n]
+                    rows += n
+                    if n < len(chunk["time"]):
+                        pending[0] = {k: v[n:] for k, v in chunk.items()}
+                        return rows, False
+                    pending.pop(0)
+                if plant.done:
+                    return rows, True
+                obs, _ = plant.step(controller(obs))
+                pending.append(plant.chunk())
+
+        self._advance = advance
+        self._metrics = plant.metrics
+
     def chunks(self) -> Iterator[dict[str, np.ndarray]]:
         """Yield the output rows, chunk by chunk, as ``{series name: array}``."""
         while not self._done:
-            out = _buffers(self.series, self.chunk_rows)
+            out = make_buffers(self.series, self.chunk_rows)
             rows, self._done = self._advance(out)
             chunk = {s.name: a[:rows] for s, a in zip(self.series, out, strict=True)}
             finite = np.isfinite(chunk["swimmer_position"]).all(axis=1)
