@@ -19,10 +19,11 @@ use_kernel_cache(__version__)
 
 from mtbsim.app.api import simulate, simulate_many  # noqa: E402
 from mtbsim.app.config import ConfigError, load_scenario, preset_names  # noqa: E402
+from mtbsim.app.plant import Plant  # noqa: E402
 from mtbsim.app.result import Result  # noqa: E402
 from mtbsim.simulate.runs import SimulationError  # noqa: E402
 
 __all__ = [
-    "ConfigError", "Result", "SimulationError", "__version__", "load_scenario", "preset_names",
-    "simulate", "simulate_many",
+    "ConfigError", "Plant", "Result", "SimulationError", "__version__", "load_scenario",
+    "preset_names", "simulate", "simulate_many",
 ]

@@ -136,6 +136,11 @@ class Scenario(Record):
                 raise ValueError(f"simulation.dt: {self.simulation.dt:g} s is not a whole "
                                  "multiple of control.sample_time = "
                                  f"{self.control.sample_time:g} s")
+            if self.control.kind == "python" and not _whole(self.control.period,
+                                                            self.simulation.dt):
+                raise ValueError(f"control.period: {self.control.period:g} s is not a "
+                                 "whole multiple of simulation.dt = "
+                                 f"{self.simulation.dt:g} s")
         self._check_geometry()
         return self
 
