@@ -288,7 +288,7 @@ def test_the_size_estimate_matches_the_file(tmp_path):
     from mtbsim.app.api import output_bytes
 
     sc = mtbsim.load_scenario("msr1-bulk", **{"simulation.duration": 4.0,
-                                              "simulation.output_interval": 2e-4})
+                                              "simulation.output_interval": 2.5e-4})
     mtbsim.simulate(sc, stream_to=tmp_path / "r.nc")
     size = (tmp_path / "r.nc").stat().st_size
     assert 0.8 < output_bytes(sc) / size < 1.05

@@ -40,8 +40,10 @@ def _git_commit() -> str | None:
     package = Path(__file__).resolve().parents[1]
 
     def git(*args) -> str:
+        # no optional locks: a run must never hold the index lock of the user's checkout
+        env = {**os.environ, "GIT_OPTIONAL_LOCKS": "0"}
         return subprocess.run(["git", "-C", str(package), *args], capture_output=True,
-                              text=True, timeout=10, check=True).stdout.strip()
+                              text=True, timeout=10, check=True, env=env).stdout.strip()
 
     try:
         top, commit = git("rev-parse", "--show-toplevel", "HEAD").split()
