@@ -52,7 +52,7 @@ def test_dataset_holds_what_the_paper_plots_with_units(paper_i):
     ds = paper_i.dataset
     for name in ("magnet_position", "swimmer_position", "pwm_duty", "swimmer_yaw",
                  "heading_reference", "motor_current", "motor_voltage", "magnet_yaw",
-                 "swimmer_orientation", "field_at_swimmer", "joint_position"):
+                 "swimmer_orientation", "field_at_swimmer", "joint_position_theta3"):
         assert "units" in ds[name].attrs, name
     assert ds.sizes["time"] == 4001  # 1 kHz output over 4 s
 

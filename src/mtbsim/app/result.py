@@ -39,7 +39,8 @@ class Result:
         if self._dataset is None:
             import xarray as xr
 
-            self._dataset = xr.open_dataset(self._path, engine=NETCDF_ENGINE)
+            self._dataset = xr.open_dataset(self._path, engine=NETCDF_ENGINE,
+                                             decode_times=False)
         return self._dataset
 
     def series(self) -> dict:
@@ -63,6 +64,7 @@ class Result:
         The files are written into a temporary folder beside ``directory`` and moved in
         place at the end, so an interrupted save leaves no half-written result.
         """
+        from mtbsim.app.netcdf import write_dataset
         from mtbsim.app.plots import save_figures
 
         directory = Path(directory)
@@ -72,7 +74,7 @@ class Result:
             if self._path is not None:
                 shutil.copyfile(self._path, tmp / "result.nc")  # already streamed to disk
             else:
-                self.dataset.to_netcdf(tmp / "result.nc", engine=NETCDF_ENGINE)
+                write_dataset(self.dataset, tmp / "result.nc")
             (tmp / "metrics.json").write_text(json.dumps(self.metrics, indent=2) + "\n")
             (tmp / "scenario.toml").write_text(scenario_to_toml(self.scenario))
             if figures:
@@ -93,7 +95,8 @@ class Result:
         import xarray as xr
 
         directory = Path(directory)
-        dataset = xr.load_dataset(directory / "result.nc", engine=NETCDF_ENGINE)
+        dataset = xr.load_dataset(directory / "result.nc", engine=NETCDF_ENGINE,
+                                  decode_times=False)
         metrics = json.loads((directory / "metrics.json").read_text())
         tree = tomllib.loads((directory / "scenario.toml").read_text())
         return cls(dataset, metrics, build_scenario(tree))

@@ -22,12 +22,17 @@ class SimulationError(RuntimeError):
 
 
 class Series(NamedTuple):
-    """One output time series: name, extra dimensions, dtype, units, description."""
+    """One output time series: name, extra dimensions, dtype, units, description.
+
+    ``units`` is a UDUNITS string, or a tuple of them, one per label of the last
+    dimension, for a series whose columns differ in units (stored as one variable per
+    column, see :mod:`mtbsim.app.netcdf`).
+    """
 
     name: str
     dims: tuple[str, ...]
     dtype: type
-    units: str
+    units: str | tuple[str, ...]
     long_name: str
 
 
@@ -37,7 +42,7 @@ COORDS = {"xyz": ["x", "y", "z"], "wxyz": ["w", "x", "y", "z"],
 
 _SIZES = {"xyz": 3, "wxyz": 4, "joint": 3}
 
-TIME = Series("time", (), float, "s", "time")
+TIME = Series("time", (), float, "s", "simulated time")
 _POS = Series("swimmer_position", ("xyz",), float, "m", "head centre, lab frame")
 _QUAT = Series("swimmer_orientation", ("wxyz",), float, "1",
                "body-to-lab unit quaternion [w, x, y, z]")
@@ -47,8 +52,8 @@ _FIELD = Series("field_at_swimmer", ("xyz",), float, "T",
 
 SWIMMER_SERIES = (
     TIME, _POS, _QUAT, _YAW, _FIELD,
-    Series("swimmer_velocity", ("xyz",), float, "m/s", "head-centre velocity, lab frame"),
-    Series("swimmer_angular_velocity", ("xyz",), float, "rad/s",
+    Series("swimmer_velocity", ("xyz",), float, "m s-1", "head-centre velocity, lab frame"),
+    Series("swimmer_angular_velocity", ("xyz",), float, "rad s-1",
            "body angular velocity, lab frame"),
     Series("wall_gap", (), float, "m", "smallest body-wall distance (inf: no wall)"),
     Series("contact_points", (), np.int64, "1", "number of penetrating samples"),
@@ -57,11 +62,12 @@ SWIMMER_SERIES = (
 
 CLOSED_LOOP_SERIES = (
     TIME, _POS, _QUAT, _YAW,
-    Series("heading_reference", (), float, "rad", "theta_ref(t)"),
+    Series("heading_reference", (), float, "rad", "heading reference theta_ref(t)"),
     _FIELD,
-    Series("joint_position", ("joint",), float, "m, m, rad",
-           "joint coordinates [d1, d2, theta3]"),
-    Series("joint_velocity", ("joint",), float, "m/s, m/s, rad/s", "joint velocities"),
+    Series("joint_position", ("joint",), float, ("m", "m", "rad"),
+           "joint coordinate"),
+    Series("joint_velocity", ("joint",), float,
+           ("m s-1", "m s-1", "rad s-1"), "joint velocity"),
     Series("motor_current", ("joint",), float, "A", "motor winding currents"),
     Series("motor_voltage", ("joint",), float, "V",
            "terminal voltage averaged over the last control step"),
