@@ -155,6 +155,15 @@ def test_in_memory_save_writes_the_streamed_layout(tmp_path, path, dataset):
     assert reloaded.assign_attrs(history="").identical(dataset.assign_attrs(history=""))
 
 
+def test_a_streamed_result_gives_the_figures_its_time_series_only(tmp_path, dataset):
+    scenario = mtbsim.load_scenario("paper-i", **{"simulation.duration": DURATION})
+    streamed = mtbsim.simulate(scenario, stream_to=tmp_path / "s.nc")
+    series = streamed.series()
+    assert set(series) == {TIME.name, *dataset.data_vars}
+    for name, values in series.items():
+        np.testing.assert_array_equal(values, dataset[name].values, err_msg=name)
+
+
 def test_the_writer_writes_every_attribute_it_is_given(tmp_path):
     attrs = {"scenario_name": "x", "provenance": '{"host": "büro"}', "wall_time_s": 1.5,
              "seed": 2**40, "dirty": False, "limits": [1, 2]}

@@ -216,3 +216,10 @@ def write_dataset(dataset, path: Path) -> None:
                        None) for n in names]
     chunk = {n: dataset[n].values for n in names}
     _write(Path(path), layout, [chunk], dict(dataset.attrs))
+
+
+def read_series(path: Path) -> dict[str, np.ndarray]:
+    """The time series of a result file as ``{name: array}`` (without xarray)."""
+    with h5netcdf.File(path, "r") as f:
+        return {name: v[...] for name, v in f.variables.items()
+                if v.dimensions[:1] == ("time",)}

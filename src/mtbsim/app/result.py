@@ -46,11 +46,9 @@ class Result:
     def series(self) -> dict:
         """The time series as ``{name: numpy array}`` (what the figures consume)."""
         if self._dataset is None:
-            import h5py
+            from mtbsim.app.netcdf import read_series
 
-            with h5py.File(self._path, "r") as f:
-                return {k: f[k][()] for k in f if f[k].ndim >= 1 and k not in
-                        ("xyz", "wxyz", "joint")}
+            return read_series(self._path)
         return {k: v.values for k, v in self.dataset.variables.items()}
 
     def close(self) -> None:
