@@ -43,7 +43,8 @@ def _octave() -> str:
     octave = shutil.which("octave")
     if octave is None:
         _missing("GNU Octave is not installed (Debian: apt-get install octave octave-netcdf)")
-    probe = subprocess.run([octave, "--no-gui", "--quiet", "--eval", "pkg load netcdf"],
+    probe = subprocess.run([octave, "--no-gui", "--quiet", "--no-init-file", "--eval",
+                            "pkg load netcdf"],
                            capture_output=True, text=True, timeout=TIMEOUT, check=False)
     if probe.returncode != 0:
         _missing("Octave's netcdf package is not installed (Debian: octave-netcdf)")
