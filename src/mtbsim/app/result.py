@@ -274,17 +274,16 @@ class Result:
         if self._dataset is None:
             import xarray as xr
 
-            self._dataset = xr.open_dataset(self._path, engine=NETCDF_ENGINE)
+            self._dataset = xr.open_dataset(self._path, engine=NETCDF_ENGINE,
+                                             decode_times=False)
         return self._dataset
 
     def series(self) -> dict:
         """The time series as ``{name: numpy array}`` (what the figures consume)."""
         if self._dataset is None:
-            import h5py
+            from mtbsim.app.netcdf import read_series
 
-            with h5py.File(self._path, "r") as f:
-                return {k: f[k][()] for k in f if f[k].ndim >= 1 and k not in
-                        ("xyz", "wxyz", "joint")}
+            return read_series(self._path)
         return {k: v.values for k, v in self.dataset.variables.items()}
 
     def close(self) -> None:
@@ -299,12 +298,13 @@ class Result:
         ``metrics.json``, ``provenance.json``, ``scenario.toml`` and the figures. Use
         :meth:`save` unless you manage the folder yourself.
         """
+        from mtbsim.app.netcdf import write_dataset
         from mtbsim.app.plots import save_figures
 
         folder = Path(folder)
         nc = folder / "result.nc"
         if self._path is None:
-            self.dataset.to_netcdf(nc, engine=NETCDF_ENGINE)
+            write_dataset(self.dataset, nc)
         elif not (nc.exists() and nc.samefile(self._path)):
             shutil.copyfile(self._path, nc)
         (folder / "metrics.json").write_text(json.dumps(self.metrics, indent=2) + "\n")
@@ -345,7 +345,8 @@ class Result:
         import xarray as xr
 
         directory = Path(directory)
-        dataset = xr.load_dataset(directory / "result.nc", engine=NETCDF_ENGINE)
+        dataset = xr.load_dataset(directory / "result.nc", engine=NETCDF_ENGINE,
+                                  decode_times=False)
         metrics = json.loads((directory / "metrics.json").read_text())
         provenance_file = directory / "provenance.json"
         provenance = (json.loads(provenance_file.read_text()) if provenance_file.is_file()
