@@ -126,4 +126,5 @@ def test_every_closed_loop_run_is_passive_and_its_currents_bounded(overrides):
     m = r.metrics
     _check_passive(m)
     assert np.max(np.abs(r.dataset.motor_current.values)) < I_BOUND
-    assert np.all(np.isfinite(r.dataset.joint_position.values))
+    for joint in ("d1", "d2", "theta3"):
+        assert np.all(np.isfinite(r.dataset[f"joint_position_{joint}"].values))

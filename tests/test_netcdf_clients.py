@@ -149,7 +149,7 @@ def test_in_memory_save_writes_the_streamed_layout(tmp_path, path, dataset):
             assert (va.dimensions, va.dtype, va.shape) == (vb.dimensions, vb.dtype, vb.shape)
             assert dict(va.attrs) == dict(vb.attrs), name
             np.testing.assert_array_equal(va[...], vb[...])
-        drop = {"history"}
+        drop = {"history", "provenance", "wall_time_s"}  # run information
         assert ({k: v for k, v in a.attrs.items() if k not in drop}
                 == {k: v for k, v in b.attrs.items() if k not in drop})
     reloaded = mtbsim.Result.load(saved).dataset
