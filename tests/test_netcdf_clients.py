@@ -153,7 +153,8 @@ def test_in_memory_save_writes_the_streamed_layout(tmp_path, path, dataset):
         assert ({k: v for k, v in a.attrs.items() if k not in drop}
                 == {k: v for k, v in b.attrs.items() if k not in drop})
     reloaded = mtbsim.Result.load(saved).dataset
-    assert reloaded.assign_attrs(history="").identical(dataset.assign_attrs(history=""))
+    run_info = {"history": "", "provenance": "", "wall_time_s": 0.0}  # differ between runs
+    assert reloaded.assign_attrs(**run_info).identical(dataset.assign_attrs(**run_info))
 
 
 def test_a_streamed_result_gives_the_figures_its_time_series_only(tmp_path, dataset):
