@@ -5,16 +5,44 @@ Quick use::
     import mtbsim
     result = mtbsim.simulate(mtbsim.load_scenario("msr1-wall", **{"simulation.duration": 1}))
     result.dataset.swimmer_position
+
+The names below are imported on first use, so that ``import mtbsim`` (and
+``mtbsim --help``) loads neither numba nor the compiled kernels.
 """
+
+import importlib
 
 __version__ = "0.1.0"
 
-from mtbsim.app.api import simulate, simulate_many
-from mtbsim.app.config import ConfigError, load_scenario, preset_names
-from mtbsim.app.result import Result
-from mtbsim.simulate.runs import SimulationError
+# load the (light) subpackage mtbsim.simulate first: importing it later would rebind
+# the name ``mtbsim.simulate`` from the function below to the subpackage
+importlib.import_module("mtbsim.simulate")
+
+_EXPORTS = {
+    "ConfigError": "mtbsim.app.config", "load_scenario": "mtbsim.app.config",
+    "preset_names": "mtbsim.app.config", "Result": "mtbsim.app.result",
+    "simulate_many": "mtbsim.app.api",
+    "SimulationError": "mtbsim.simulate.runs",
+}
 
 __all__ = [
     "ConfigError", "Result", "SimulationError", "__version__", "load_scenario", "preset_names",
     "simulate", "simulate_many",
 ]
+
+
+def simulate(scenario, stream_to=None, progress=None):
+    """Run a scenario and return its result: :func:`mtbsim.app.api.simulate`."""
+    from mtbsim.app.api import simulate as run
+
+    return run(scenario, stream_to=stream_to, progress=progress)
+
+
+def __getattr__(name: str):
+    if name in _EXPORTS:
+        return getattr(importlib.import_module(_EXPORTS[name]), name)
+    raise AttributeError(f"module 'mtbsim' has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted(__all__)

@@ -27,6 +27,18 @@ def preset_names() -> list[str]:
     return sorted(f.name.removesuffix(".toml") for f in files if f.name.endswith(".toml"))
 
 
+def preset_descriptions() -> dict[str, str]:
+    """Each preset's name -> the first sentence of its ``description``."""
+    out = {}
+    for name in preset_names():
+        text = resources.files("mtbsim").joinpath("scenarios", f"{name}.toml")
+        description = " ".join(tomllib.loads(text.read_text(encoding="utf-8"))
+                               .get("description", "").split())
+        first = description.split(". ")[0].rstrip(".")
+        out[name] = first + "." if first else ""
+    return out
+
+
 def _read_toml(name_or_path: str | Path) -> dict:
     path = Path(name_or_path)
     if str(name_or_path) in preset_names():
@@ -81,14 +93,32 @@ def _apply_species(tree: dict) -> None:
     tree["swimmer"] = {**SPECIES[species], **swimmer}
 
 
+def _location(loc) -> str:
+    return ".".join(str(p) for p in loc if not str(p).startswith(("function-", "tagged")))
+
+
 def _message(exc: ValidationError) -> str:
-    err = exc.errors()[0]
-    loc = ".".join(str(p) for p in err["loc"] if not str(p).startswith(("function-", "tagged")))
+    """One line for a validation error: an unknown key with the valid keys of its table
+    (and a close match), else every missing key at once, else the first error."""
+    from mtbsim.app.keys import record_at, suggest
+
+    errors = exc.errors()
+    unknown = [e for e in errors if e["type"] == "extra_forbidden"]
+    missing = [e for e in errors if e["type"] == "missing"]
+    if unknown:
+        path, record, _ = record_at(unknown[0]["loc"])
+        valid = list(record.model_fields) if record is not None else []
+        table = ".".join(path[:-1]) or "top level"
+        return (f"{'.'.join(path)}: unknown key; {suggest(path[-1], valid)}"
+                f"valid keys of [{table}]: {', '.join(valid)}")
+    if missing:
+        keys = [".".join(record_at(e["loc"])[0]) for e in missing]
+        if len(keys) == 1:
+            return f"{keys[0]}: missing required key"
+        return f"missing required keys: {', '.join(keys)}"
+    err = errors[0]
+    loc = _location(err["loc"])
     msg = err["msg"].removeprefix("Value error, ")
-    if err["type"] == "extra_forbidden":
-        msg = "unknown key"
-    elif err["type"] == "missing":
-        msg = "missing required key"
     return f"{loc}: {msg}" if loc else msg
 
 

@@ -1,4 +1,11 @@
-"""Figures of a run. Consume named series only; hold no physics."""
+"""Figures of a run. Consume named series only; hold no physics.
+
+The run's own figures (``Result.save``) and ``mtbsim plot DIR`` come from
+:func:`save_figures`, so a saved result redraws to the same files. Every figure names
+its scenario; legends sit above the axes (never over data); insets go into a corner
+that holds no data, or into head room made above the data; the top view keeps equal
+axes by widening the data limits, not by shrinking the axes.
+"""
 
 from pathlib import Path
 
@@ -9,6 +16,9 @@ UM = 1e6
 JOINTS = ("d1", "d2", "theta3")
 MAX_POINTS = 4000
 """Points per plotted line: longer series are reduced to their min/max envelope."""
+FORMATS = ("png", "pdf", "svg")
+INSET_FONT = 7.5
+"""Font size of inset tick labels, pt."""
 
 
 def _thin(t, y):
@@ -27,9 +37,13 @@ def _thin(t, y):
     return tt, yy
 
 
-def _subplots(*grid, figsize, **kw):
-    """A figure and its axes, without pyplot (no global figure registry, no GUI)."""
+def _subplots(*grid, figsize, name: str, **kw):
+    """A figure and its axes, without pyplot (no global figure registry, no GUI); the
+    scenario's name stands in the top-left corner."""
     fig = Figure(figsize=figsize)
+    if name:
+        fig.text(0.005, 0.995, f"scenario: {name}", ha="left", va="top", fontsize=9,
+                 color="0.3")
     return fig, fig.subplots(*grid, **kw)
 
 
@@ -37,110 +51,267 @@ def _line(ax, t, y, *args, **kw):
     ax.plot(*_thin(t, y), *args, **kw)
 
 
-def _swimmer_figures(s, out: Path) -> list[Path]:
-    t = s["time"]
-    pos = s["swimmer_position"] * UM
-    files = []
-
-    fig, (top, side) = _subplots(1, 2, figsize=(10, 4))
-    step = max(1, len(pos) // MAX_POINTS)
-    top.plot(pos[::step, 0], pos[::step, 1], lw=0.8)
-    top.plot(pos[0, 0], pos[0, 1], "go", label="start")
-    top.set(xlabel="x (µm)", ylabel="y (µm)", title="top view", aspect="equal")
-    top.legend()
-    side.plot(pos[::step, 0], pos[::step, 2], lw=0.8)
-    side.set(xlabel="x (µm)", ylabel="z (µm)", title="side view")
-    files.append(_save(fig, out / "trajectory.png"))
-
-    if "heading_reference" not in s:  # closed loop: the heading figure shows the yaw
-        fig, ax = _subplots(figsize=(7, 3.5))
-        _line(ax, t, np.degrees(s["swimmer_yaw"]), lw=0.8)
-        ax.set(xlabel="time (s)", ylabel="yaw (deg)", title="swimmer yaw")
-        files.append(_save(fig, out / "yaw.png"))
-
-    if "swimmer_velocity" in s:
-        fig, ax = _subplots(figsize=(7, 3.5))
-        speed = np.linalg.norm(s["swimmer_velocity"], axis=1) * UM
-        _line(ax, t, speed, lw=0.6)
-        ax.set(xlabel="time (s)", ylabel="speed (µm/s)", title="swimming speed")
-        files.append(_save(fig, out / "speed.png"))
-
-    gap = s["wall_gap"] if "wall_gap" in s else np.array([np.inf])
-    if np.all(np.isfinite(gap)):
-        fig, ax = _subplots(figsize=(7, 3.5))
-        _line(ax, t, gap * UM, lw=0.6)
-        ax.set(xlabel="time (s)", ylabel="gap (µm)", title="smallest body-wall gap")
-        files.append(_save(fig, out / "wall_gap.png"))
-    return files
+def _legend(ax, ncol: int = 3) -> None:
+    """Legend in the band above the axes, right-aligned (the title is left-aligned)."""
+    ax.legend(loc="lower right", bbox_to_anchor=(1.0, 1.0), ncol=ncol, frameon=False,
+              fontsize=8, borderaxespad=0.2, handlelength=1.8, columnspacing=1.0)
 
 
-def _save(fig, path: Path) -> Path:
-    # fixed margins: an automatic layout engine costs more than drawing the figure
-    fig.subplots_adjust(left=0.1, right=0.97, bottom=0.1, top=0.93, hspace=0.35,
-                        wspace=0.25)
-    fig.savefig(path, dpi=100, pil_kwargs={"compress_level": 1})  # fast zlib level
+def _title(ax, text: str) -> None:
+    ax.set_title(text, loc="left", fontsize=10)
+
+
+def _save(fig, path: Path, dpi: float, margins: dict) -> Path:
+    # fixed margins: an automatic layout engine costs more than drawing the figure; a
+    # test checks that no text leaves the figure
+    fig.subplots_adjust(**margins)
+    kw = {"pil_kwargs": {"compress_level": 1}} if path.suffix == ".png" else {}
+    fig.savefig(path, dpi=dpi, metadata=_METADATA[path.suffix], **kw)
     return path
 
 
+_METADATA = {".png": {"Software": None}, ".pdf": {"Creator": None, "Producer": None,
+                                                  "CreationDate": None},
+             ".svg": {"Date": None, "Creator": None}}
+"""No dates or versions in the files: the same result redraws to the same bytes."""
+
+
+def _free_corner(ax, t, y, size=(0.36, 0.36)):
+    """An inset box [x0, y0, w, h] (axes fraction) over no data, else None."""
+    x0, x1 = ax.get_xlim()
+    y0, y1 = ax.get_ylim()
+    u = (np.asarray(t) - x0) / (x1 - x0)
+    v = (np.asarray(y) - y0) / (y1 - y0)
+    w, h = size
+    for bx, by in ((0.62, 0.6), (0.02, 0.6), (0.62, 0.14), (0.02, 0.14)):
+        inside = (u > bx - 0.02) & (u < bx + w + 0.02) & (v > by - 0.04) & (v < by + h + 0.04)
+        if not inside.any():
+            return [bx, by, w, h]
+    return None
+
+
 def _inset(ax, t, y, window, **kw):
-    """Zoomed inset of ``y(t)`` over ``window = (t0, t1)``, like the paper's insets."""
+    """Zoomed inset of ``y(t)`` over ``window = (t0, t1)``, like the paper's insets,
+    where it hides no data: in a free corner, or in head room added above the data."""
     sel = (t >= window[0]) & (t <= window[1])
     if sel.sum() < 2:
         return
-    box = ax.inset_axes([0.62, 0.58, 0.36, 0.38])
-    _line(box, t[sel], y[sel], lw=0.6, **kw)
-    box.tick_params(labelsize=6)
-    ax.indicate_inset_zoom(box, edgecolor="0.4")
+    tt, yy = _thin(t, y)
+    box = _free_corner(ax, tt, yy)
+    if box is None:  # the data fill the axes: make room above them
+        lo, hi = ax.get_ylim()
+        ax.set_ylim(lo, hi + 1.1 * (hi - lo))
+        box = [0.5, 0.62, 0.48, 0.34]
+    inset = ax.inset_axes(box)
+    _line(inset, t[sel], y[sel], lw=0.7, **kw)
+    inset.tick_params(labelsize=INSET_FONT, pad=1.5)
+    inset.yaxis.get_offset_text().set_fontsize(INSET_FONT)
+    ax.indicate_inset_zoom(inset, edgecolor="0.5")
 
 
-def _position_figure(s, out: Path) -> Path:
+def _window(s, inset) -> tuple[float, float]:
+    """The inset's time window: given, else 0.1 s (at most a tenth of the run) around
+    the largest heading error after the first tenth of the run."""
+    if inset is not None:
+        return float(inset[0]), float(inset[1])
+    t = s["time"]
+    width = min(0.1, 0.1 * t[-1])
+    error = np.abs(s["heading_reference"] - s["swimmer_yaw"])
+    late = t >= 0.1 * t[-1]
+    centre = t[late][np.argmax(error[late])] if late.any() else 0.5 * t[-1]
+    start = min(max(centre - width / 2, t[0]), t[-1] - width)
+    return start, start + width
+
+
+def _trajectory(s, out: Path, name: str, fmt: str, dpi: float) -> Path:
+    pos = s["swimmer_position"] * UM
+    step = max(1, len(pos) // MAX_POINTS)
+    fig, (top, side) = _subplots(1, 2, figsize=(11, 4.6), name=name)
+    if "magnet_position" in s:
+        mag = s["magnet_position"] * UM
+        top.plot(mag[::step, 0], mag[::step, 1], lw=1.0, color="C1", alpha=0.8,
+                 label="magnet centre")
+    top.plot(pos[::step, 0], pos[::step, 1], lw=0.8, color="C0", label="swimmer")
+    top.plot(pos[0, 0], pos[0, 1], "o", color="C2", label="start")
+    top.plot(pos[-1, 0], pos[-1, 1], "s", color="C3", label="end")
+    top.set(xlabel="x (µm)", ylabel="y (µm)")
+    top.set_aspect("equal", adjustable="datalim")
+    _title(top, "top view")
+    _legend(top, ncol=2)
+    side.plot(pos[::step, 0], pos[::step, 2], lw=0.8)
+    side.set(xlabel="x (µm)", ylabel="z (µm)")
+    _title(side, "side view")
+    return _save(fig, out / f"trajectory.{fmt}", dpi,
+                 {"left": 0.07, "right": 0.98, "bottom": 0.12, "top": 0.84,
+                  "wspace": 0.25})
+
+
+def _single(t, y, out: Path, name: str, fmt: str, dpi: float, file: str, ylabel: str,
+            title: str) -> Path:
+    fig, ax = _subplots(figsize=(7, 3.6), name=name)
+    _line(ax, t, y, lw=0.7)
+    ax.set(xlabel="time (s)", ylabel=ylabel)
+    _title(ax, title)
+    return _save(fig, out / f"{file}.{fmt}", dpi,
+                 {"left": 0.13, "right": 0.97, "bottom": 0.14, "top": 0.84})
+
+
+def _swimmer_figures(s, out: Path, name: str, fmt: str, dpi: float) -> list[Path]:
+    t = s["time"]
+    files = [_trajectory(s, out, name, fmt, dpi)]
+    if "heading_reference" not in s:  # closed loop: the heading figure shows the yaw
+        files.append(_single(t, np.degrees(s["swimmer_yaw"]), out, name, fmt, dpi, "yaw",
+                             "yaw (deg)", "swimmer yaw"))
+    if "swimmer_velocity" in s:
+        speed = np.linalg.norm(s["swimmer_velocity"], axis=1) * UM
+        files.append(_single(t, speed, out, name, fmt, dpi, "speed", "speed (µm/s)",
+                             "swimming speed"))
+    gap = s["wall_gap"] if "wall_gap" in s else np.array([np.inf])
+    if np.all(np.isfinite(gap)):
+        files.append(_single(t, gap * UM, out, name, fmt, dpi, "wall_gap", "gap (µm)",
+                             "smallest body-wall gap"))
+    return files
+
+
+def _position_figure(s, out: Path, name: str, fmt: str, dpi: float) -> Path:
     """Fig. 3 / Fig. 5 of the paper: y and x tracking, PWM of the d1 and d2 joints."""
     t = s["time"]
-    fig, axes = _subplots(2, 2, figsize=(11, 6), sharex=True)
+    fig, axes = _subplots(2, 2, figsize=(11, 6.4), name=name, sharex=True)
     for col, (axis, joint, label) in enumerate(((1, 0, "y"), (0, 1, "x"))):
         ax = axes[0, col]
         _line(ax, t, s["magnet_position"][:, axis] * UM, lw=1.0, label="magnet (arm)")
         _line(ax, t, s["swimmer_position"][:, axis] * UM, "--", lw=0.8,
               label="swimmer")
-        ax.set(ylabel=f"{label} (µm)", title=f"({'ab'[col]}) {label} position")
-        ax.legend(fontsize=7, loc="upper left")
+        ax.set(ylabel=f"{label} (µm)")
+        _title(ax, f"({'ab'[col]}) {label} position")
+        _legend(ax, ncol=2)
         ax = axes[1, col]
         _line(ax, t, s["pwm_duty"][:, joint], lw=0.5)
-        ax.set(xlabel="time (s)", ylabel=f"PWM duty, joint {JOINTS[joint]}",
-               title=f"({'cd'[col]}) PWM of the {label} motion")
-    return _save(fig, out / "tracking_xy.png")
+        ax.set(xlabel="time (s)", ylabel=f"PWM duty, joint {JOINTS[joint]}")
+        _title(ax, f"({'cd'[col]}) PWM of the {label} motion")
+    return _save(fig, out / f"tracking_xy.{fmt}", dpi,
+                 {"left": 0.08, "right": 0.98, "bottom": 0.09, "top": 0.89,
+                  "hspace": 0.32, "wspace": 0.22})
 
 
-def _heading_figure(s, out: Path) -> Path:
-    """Fig. 4 / Fig. 6 of the paper: yaw and reference, yaw motor current and PWM."""
+def _heading_figure(s, out: Path, name: str, fmt: str, dpi: float, inset,
+                    lead_limit: float | None) -> Path:
+    """Fig. 4 / Fig. 6 of the paper: yaw and reference, the magnet's lead over the
+    swimmer's yaw, yaw motor current and PWM."""
     t = s["time"]
-    window = (0.5 * t[-1], 0.5 * t[-1] + min(0.1, 0.1 * t[-1]))
-    fig, (a, b, c) = _subplots(3, 1, figsize=(9, 8), sharex=True)
+    window = _window(s, inset)
+    fig, (a, b, c, d) = _subplots(4, 1, figsize=(9, 10), name=name, sharex=True)
     yaw = s["swimmer_yaw"]
     _line(a, t, s["heading_reference"], "k--", lw=1.0, label="reference")
-    _line(a, t, yaw, lw=0.7, label="swimmer yaw")
-    _line(a, t, s["magnet_yaw"], lw=0.7, alpha=0.7, label="magnet yaw")
-    a.set(ylabel="yaw (rad)", title="(a) heading")
-    a.legend(fontsize=7, loc="lower left")
+    _line(a, t, yaw, lw=0.8, label="swimmer yaw")
+    _line(a, t, s["magnet_yaw"], lw=0.7, alpha=0.8, label="magnet yaw")
+    a.set(ylabel="yaw (rad)")
+    _title(a, "(a) heading")
+    _legend(a)
     _inset(a, t, yaw, window)
+    lead = np.degrees(s["magnet_yaw"] - yaw)
+    _line(b, t, lead, lw=0.6, color="C1", label="magnet − swimmer")
+    title = "(b) magnet yaw beside swimmer yaw"
+    if lead_limit:  # the limit lines only where they do not flatten the signal
+        limit = np.degrees(lead_limit)
+        if np.max(np.abs(lead)) > 0.3 * limit:
+            for sign in (1, -1):
+                b.axhline(sign * limit, color="0.4", ls=":", lw=0.8,
+                          label="allowed lead" if sign > 0 else None)
+        title += f" (allowed lead ±{limit:.3g}°)"
+    b.set(ylabel="lead (deg)")
+    _title(b, title)
+    _legend(b, ncol=2)
     current = s["motor_current"][:, 2]
-    _line(b, t, current, lw=0.5)
-    b.set(ylabel="current (A)", title="(b) yaw motor current")
-    _inset(b, t, current, window)
+    _line(c, t, current, lw=0.5)
+    c.set(ylabel="current (A)")
+    _title(c, "(c) yaw motor current")
+    _inset(c, t, current, window)
     duty = s["pwm_duty"][:, 2]
-    _line(c, t, duty, lw=0.5)
-    c.set(xlabel="time (s)", ylabel="PWM duty", title="(c) yaw PWM")
-    _inset(c, t, duty, window)
-    return _save(fig, out / "heading.png")
+    _line(d, t, duty, lw=0.5)
+    d.set(xlabel="time (s)", ylabel="PWM duty")
+    _title(d, "(d) yaw PWM")
+    _inset(d, t, duty, window)
+    return _save(fig, out / f"heading.{fmt}", dpi,
+                 {"left": 0.11, "right": 0.97, "bottom": 0.06, "top": 0.93,
+                  "hspace": 0.38})
 
 
-def save_figures(series, out: Path) -> list[Path]:
+def tracking_errors(s) -> dict[str, np.ndarray]:
+    """Heading error (rad) and x, y position errors (m) against time: reference minus
+    swimmer yaw, swimmer minus magnet centre (as the run's metrics define them)."""
+    return {"heading": s["heading_reference"] - s["swimmer_yaw"],
+            "x": s["swimmer_position"][:, 0] - s["magnet_position"][:, 0],
+            "y": s["swimmer_position"][:, 1] - s["magnet_position"][:, 1]}
+
+
+def _stats(e) -> str:
+    e = e[1:]  # the metrics skip the initial sample
+    return f"rms {np.sqrt(np.mean(e * e)):.3g}, max {np.max(np.abs(e)):.3g}"
+
+
+def _error_figure(s, out: Path, name: str, fmt: str, dpi: float) -> Path:
+    """Tracking errors as the paper's abstract presents its results."""
+    t = s["time"]
+    err = tracking_errors(s)
+    fig, (a, b) = _subplots(2, 1, figsize=(9, 6.2), name=name, sharex=True)
+    heading = np.degrees(err["heading"])
+    _line(a, t, heading, lw=0.6, label=f"heading error, deg: {_stats(heading)}")
+    a.axhline(0.0, color="0.5", lw=0.6)
+    a.set(ylabel="θ_ref − θ_sw (deg)")
+    _title(a, "(a) heading error")
+    _legend(a, ncol=1)
+    for axis, color in (("x", "C0"), ("y", "C1")):
+        e = err[axis] * UM
+        _line(b, t, e, lw=0.6, color=color, label=f"{axis}, µm: {_stats(e)}")
+    b.axhline(0.0, color="0.5", lw=0.6)
+    b.set(xlabel="time (s)", ylabel="swimmer − magnet (µm)")
+    _title(b, "(b) position error")
+    _legend(b, ncol=1)
+    return _save(fig, out / f"errors.{fmt}", dpi,
+                 {"left": 0.11, "right": 0.97, "bottom": 0.09, "top": 0.86,
+                  "hspace": 0.45})
+
+
+def save_figures(series, out: Path, scenario=None, fmt: str = "png", dpi: float = 100,
+                 inset: tuple[float, float] | None = None) -> list[Path]:
     """Write the figures of a run into folder ``out``; returns their paths.
 
-    ``series`` maps series names to arrays (``Result.series()``).
+    Parameters
+    ----------
+    series : dict
+        Series names to arrays (``Result.series()``).
+    out : path
+        Folder of the figures.
+    scenario : Scenario, optional
+        Names the figures and gives the allowed lead of the magnet's yaw.
+    fmt : {"png", "pdf", "svg"}
+    dpi : float
+        Resolution of raster output, dots per inch.
+    inset : (t0, t1), optional
+        Time window of the insets, s; default: around the largest heading error.
     """
+    if fmt not in FORMATS:
+        raise ValueError(f"unknown figure format {fmt!r} (known: {', '.join(FORMATS)})")
     out = Path(out)
-    files = _swimmer_figures(series, out)
+    name = scenario.name if scenario is not None else ""
+    files = _swimmer_figures(series, out, name, fmt, dpi)
     if "magnet_position" in series:
-        files += [_position_figure(series, out), _heading_figure(series, out)]
+        lead = scenario.arm.limits.lead_angle if scenario is not None else None
+        files += [_position_figure(series, out, name, fmt, dpi),
+                  _heading_figure(series, out, name, fmt, dpi, inset, lead),
+                  _error_figure(series, out, name, fmt, dpi)]
     return files
+
+
+def plot_saved(directory, out=None, fmt: str = "png", dpi: float = 100,
+               inset=None) -> list[Path]:
+    """Redraw every figure of a saved result folder (``mtbsim plot``) into ``out``
+    (default: the folder itself) without simulating."""
+    from mtbsim.app.saved import load_result
+
+    result = load_result(directory)
+    out = Path(directory) if out is None else Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    return save_figures(result.series(), out, scenario=result.scenario, fmt=fmt, dpi=dpi,
+                        inset=inset)

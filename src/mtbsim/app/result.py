@@ -76,7 +76,7 @@ class Result:
             (tmp / "metrics.json").write_text(json.dumps(self.metrics, indent=2) + "\n")
             (tmp / "scenario.toml").write_text(scenario_to_toml(self.scenario))
             if figures:
-                save_figures(self.series(), tmp)
+                save_figures(self.series(), tmp, scenario=self.scenario)
             if directory.exists():
                 shutil.rmtree(directory)
             tmp.rename(directory)

@@ -18,15 +18,18 @@ def flatten(metrics: dict) -> dict:
     return out
 
 
-def sweep(scenario, key: str, values, workers: int | None = None, **overrides) -> list:
+def sweep(scenario, key: str, values, workers: int | None = None, progress=None,
+          **overrides) -> list:
     """Run ``scenario`` once per value of the dotted ``key``; returns one row per run.
 
     Every scenario is validated before any runs, so a bad value fails at once with a
-    message naming the key. Rows hold the value and the flattened metrics.
+    message naming the key. Rows hold the value and the flattened metrics;
+    ``progress`` is called with 1 as each run finishes.
     """
     values = list(values)
     scenarios = [load_scenario(scenario, **{**overrides, key: v}) for v in values]
-    results = simulate_many(scenarios, workers=workers, keep_series=False)
+    results = simulate_many(scenarios, workers=workers, keep_series=False,
+                            progress=progress)
     return [{key: v, **flatten(m)} for v, m in zip(values, results, strict=True)]
 
 

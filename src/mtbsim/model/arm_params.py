@@ -25,7 +25,7 @@ class Motor(Record):
     """Terminal inductance, H (maxon catalogue)."""
     torque_constant: Quantity("torque_constant", gt=0) = 78.6e-3
     """Torque constant K_t, N m/A (maxon catalogue)."""
-    speed_constant: Quantity("frequency", gt=0) = 121.0 / 60.0
+    speed_constant: Quantity("speed_constant", gt=0) = 121.0 / 60.0
     """Speed constant k_n, rev/s per volt (maxon catalogue: 121 rpm/V); the back-EMF
     constant is K_b = 1 / (2 pi k_n) V s/rad."""
     rotor_inertia: Quantity("moment_of_inertia", gt=0) = 135e-7

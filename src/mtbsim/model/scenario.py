@@ -54,7 +54,9 @@ class Scenario(Record):
     """A complete, resolved simulation scenario."""
 
     name: str = "custom"
+    """Name of the run: its results go to ``<out>/<name>``."""
     description: str = ""
+    """What the scenario shows, in a sentence or two (``mtbsim presets`` prints it)."""
     mode: Literal["swimmer", "closed-loop"] = "swimmer"
     """swimmer: the swimmer alone in ``field``; closed-loop: the magnet on the arm,
     driven by the controllers (``arm``, ``control``)."""

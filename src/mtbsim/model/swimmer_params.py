@@ -23,6 +23,8 @@ class Swimmer(Record):
     """A magnetotactic bacterium: prolate spheroidal head and one helical flagellum."""
 
     species: str = "custom"
+    """Parameter set filling the keys not given: "msr1", "amb1" (see
+    ``mtbsim.model.species``) or "custom" (every key given)."""
     head_semi_major: Quantity("length", gt=0)
     """Head semi-axis along the body axis, m."""
     head_semi_minor: Quantity("length", gt=0)

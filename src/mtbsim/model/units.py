@@ -1,66 +1,135 @@
-"""Unit conversion at the configuration boundary.
+"""Unit conversion at the configuration boundary (pint).
 
 A configuration value is either a plain number (already SI) or a string
-``"<number> <unit>"`` such as ``"2 cm"`` or ``"1.73 mH"``. Each parameter declares
-its dimension; a unit of another dimension is an error naming the unit.
+``"<number> <unit>"`` as people write units: ``"2 cm"``, ``"0.62 µm"`` (either micro
+sign), ``"1.73 mH"``, ``"130 Hz"``, ``"1 mPa s"``, ``"1 cP"``, ``"2e-16 A·m²"``,
+``"1.1 g/cm^3"``, ``"121 rpm/V"``. Each parameter declares its dimension (a key of
+:data:`DIMENSIONS`); a unit of another dimension is an error that names both
+dimensions in words.
+
+The units are read by pint with one change to its default definitions: the radian is
+a dimension of its own (``[angle]``) instead of a pure number. Otherwise a rotation
+rate of ``"130 Hz"`` would become 130 rad/s, when it means 130 turns per second
+(816.8 rad/s). A rate given without an angle (``Hz``, ``1/s``) is read as turns per
+unit time where the parameter is an angular rate, and an angular rate (``rpm``) given
+where a parameter is a frequency counts turns.
+
+pint is imported, and its registry built (~0.5 s), only when a value carries a unit.
 """
 
-import math
+import functools
 import re
+from pathlib import Path
+from typing import NamedTuple
 
-_PREFIX = {"": 1.0, "k": 1e3, "c": 1e-2, "m": 1e-3, "u": 1e-6, "µ": 1e-6, "n": 1e-9}
 
-# unit symbol -> (dimension, factor to SI) for base units without prefix
-_BASE = {
-    "m": ("length", 1.0),
-    "s": ("time", 1.0),
-    "Hz": ("frequency", 1.0),
-    "rpm": ("frequency", 1.0 / 60.0),
-    "T": ("magnetic_flux_density", 1.0),
-    "A": ("current", 1.0),
-    "V": ("voltage", 1.0),
-    "Ohm": ("resistance", 1.0),
-    "H": ("inductance", 1.0),
-    "g": ("mass", 1e-3),
-    "Pa s": ("viscosity", 1.0),
-    "rad": ("angle", 1.0),
-    "deg": ("angle", math.pi / 180.0),
-    "rad/s": ("angular_rate", 1.0),
-    "deg/s": ("angular_rate", math.pi / 180.0),
-    "A m2": ("magnetic_moment", 1.0),
-    "kg/m3": ("density", 1.0),
-    "g/cm3": ("density", 1e3),
-    "N/m": ("stiffness", 1.0),
-    "N s/m": ("damping", 1.0),
-    "N m/A": ("torque_constant", 1.0),
-    "g cm2": ("moment_of_inertia", 1e-7),
-    "kg m2": ("moment_of_inertia", 1.0),
-    "Pa": ("pressure", 1.0),
+class Dimension(NamedTuple):
+    """A physical dimension of configuration values."""
+
+    unit: str
+    """The SI unit the value is stored in, as pint reads it."""
+    symbol: str
+    """The same unit as written in documentation."""
+    words: str
+    """The dimension in words, with its article ("an angular rate")."""
+
+
+DIMENSIONS = {
+    "length": Dimension("m", "m", "a length"),
+    "time": Dimension("s", "s", "a time"),
+    "frequency": Dimension("Hz", "Hz", "a frequency"),
+    "angle": Dimension("rad", "rad", "an angle"),
+    "angular_rate": Dimension("rad/s", "rad/s", "an angular rate"),
+    "mass": Dimension("kg", "kg", "a mass"),
+    "density": Dimension("kg/m**3", "kg/m^3", "a density"),
+    "viscosity": Dimension("Pa*s", "Pa s", "a dynamic viscosity"),
+    "pressure": Dimension("Pa", "Pa", "a pressure"),
+    "stiffness": Dimension("N/m", "N/m", "a stiffness (force per length)"),
+    "damping": Dimension("N*s/m", "N s/m", "a damping coefficient (force per speed)"),
+    "current": Dimension("A", "A", "a current"),
+    "voltage": Dimension("V", "V", "a voltage"),
+    "resistance": Dimension("ohm", "Ohm", "a resistance"),
+    "inductance": Dimension("H", "H", "an inductance"),
+    "magnetic_flux_density": Dimension("T", "T", "a magnetic flux density"),
+    "magnetic_moment": Dimension("A*m**2", "A m^2", "a magnetic moment"),
+    "torque_constant": Dimension("N*m/A", "N m/A", "a torque constant (torque per current)"),
+    "speed_constant": Dimension("turn/s/V", "rev/s/V",
+                                "a speed constant (angular rate per voltage)"),
+    "moment_of_inertia": Dimension("kg*m**2", "kg m^2", "a moment of inertia"),
 }
+"""Dimension name (as given to ``Quantity``) -> SI unit and wording."""
+
+_OTHER_WORDS = {"m/s": "a speed", "m/s**2": "an acceleration", "N": "a force",
+                "J": "an energy (or a torque)", "W": "a power", "m**2": "an area",
+                "m**3": "a volume", "rad*s": "an angle times a time"}
+"""Words for dimensions no parameter has, so that errors can still name them."""
 
 _NUMBER = r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?"
 _QUANTITY = re.compile(rf"^\s*({_NUMBER})\s*(.*?)\s*$")
+_SPELLINGS = (
+    (re.compile(r"\bOhm\b"), "ohm"),
+    (re.compile(r"(?<=[A-Za-zµμ])(\d+)"), r"**\1"),  # "cm2" -> "cm**2"
+    (re.compile(r"[·⋅×]"), "*"),
+)
 
 
-def _lookup(unit: str) -> tuple[str, float] | None:
-    if unit in _BASE:
-        return _BASE[unit]
-    for prefix, factor in _PREFIX.items():
-        if prefix and unit.startswith(prefix) and unit[len(prefix):] in _BASE:
-            dim, base = _BASE[unit[len(prefix):]]
-            if dim in ("length", "mass", "time", "current", "voltage", "inductance",
-                       "magnetic_flux_density", "frequency", "resistance"):
-                return dim, factor * base
-    return None
+@functools.cache
+def _registry():
+    """pint's default units with the radian as a dimension (built once per process)."""
+    import pint
+
+    folder = Path(pint.__file__).parent
+    lines = []
+    for line in (folder / "default_en.txt").read_text(encoding="utf-8").splitlines():
+        if line.startswith("@import"):
+            lines += (folder / line.split()[1]).read_text(encoding="utf-8").splitlines()
+        elif line.startswith("radian = []"):
+            lines.append("radian = [angle] = rad")
+        else:
+            lines.append(line)
+    ureg = pint.UnitRegistry(None)
+    ureg.load_definitions(lines)
+    if "[angle]" not in ureg.Unit("rad").dimensionality:
+        raise RuntimeError("pint's definitions changed: the radian is no longer '[]'")
+    return ureg
+
+
+def _words(ureg, dimensionality) -> str:
+    words = {dim.unit: dim.words for dim in DIMENSIONS.values()} | _OTHER_WORDS
+    for unit, text in words.items():
+        if ureg.Unit(unit).dimensionality == dimensionality:
+            return text
+    if not dimensionality:
+        return "a pure number"
+    return f"a quantity of dimension {dimensionality}"
+
+
+def _parse(value: str, unit: str):
+    ureg = _registry()
+    text = unit
+    for pattern, replacement in _SPELLINGS:
+        text = pattern.sub(replacement, text)
+    try:
+        return ureg, ureg.parse_expression(text)
+    except Exception:  # pint raises many kinds (undefined unit, syntax, tokens)
+        raise ValueError(f"unknown unit {unit!r} in {value!r}") from None
 
 
 def to_si(value, dimension: str) -> float:
     """Convert a number (SI) or a ``"<number> <unit>"`` string to an SI float.
 
+    Parameters
+    ----------
+    value : float or str
+        A number, taken as SI, or a quantity string such as ``"130 Hz"``.
+    dimension : str
+        A key of :data:`DIMENSIONS`.
+
     Raises
     ------
     ValueError
-        When the string cannot be parsed or its unit has another dimension.
+        When the string cannot be parsed or its unit has another dimension; the message
+        names both dimensions in words ("expected an angular rate, got a mass").
     """
     if isinstance(value, bool):
         raise ValueError(f"expected a number, got {value!r}")
@@ -74,11 +143,16 @@ def to_si(value, dimension: str) -> float:
     number, unit = float(match.group(1)), match.group(2)
     if unit == "":
         return number
-    found = _lookup(unit)
-    if found is None:
-        raise ValueError(f"unknown unit {unit!r} in {value!r}")
-    dim, factor = found
-    if dim != dimension:
-        raise ValueError(f"unit {unit!r} is a {dim.replace('_', ' ')}, expected a "
-                         f"{dimension.replace('_', ' ')}")
-    return number * factor
+    ureg, quantity = _parse(value, unit)
+    target = ureg.Unit(DIMENSIONS[dimension].unit)
+    quantity = number * quantity
+    if "[time]" in target.dimensionality:  # rates: a turn is the angle of one cycle
+        turn = ureg.Unit("turn")
+        if quantity.dimensionality * turn.dimensionality == target.dimensionality:
+            quantity = quantity * turn
+        elif quantity.dimensionality / turn.dimensionality == target.dimensionality:
+            quantity = quantity / turn
+    if quantity.dimensionality != target.dimensionality:
+        raise ValueError(f"expected {DIMENSIONS[dimension].words}, got "
+                         f"{_words(ureg, quantity.dimensionality)} ({value!r})")
+    return float(quantity.to(target).magnitude)

@@ -1,0 +1,106 @@
+"""Export a saved result's time series with their units: CSV, MATLAB .mat, Parquet.
+
+- ``csv``: one column per component (``swimmer_position_x``), the unit in the header
+  (``swimmer_position_x [m]``), full float64 precision.
+- ``mat`` (scipy.io, MATLAB 5 format): one variable per series (``time`` is n x 1,
+  ``swimmer_position`` n x 3, ...), a struct ``units`` with the unit of each series, a
+  struct ``components`` with the column labels of each series (``"x,y,z"``), a struct
+  ``descriptions`` and the resolved scenario as ``scenario_toml``.
+- ``parquet`` (pyarrow): one column per component, each field carrying ``units`` and
+  ``long_name`` metadata, the scenario TOML in the schema metadata.
+"""
+
+from pathlib import Path
+
+import numpy as np
+
+from mtbsim.app.saved import atomic, load_result, output_path
+
+FORMATS = {"csv": ".csv", "mat": ".mat", "parquet": ".parquet"}
+
+
+class Column:
+    """One exported column: name, unit, data."""
+
+    def __init__(self, name: str, unit: str, data: np.ndarray):
+        self.name, self.unit, self.data = name, unit, data
+
+
+def _series(dataset) -> list[tuple[str, np.ndarray, str, str, list[str]]]:
+    """(name, values, units, long name, component labels) of every time series."""
+    out = []
+    names = ["time", *[n for n in dataset.data_vars if dataset[n].dims[:1] == ("time",)]]
+    for name in names:
+        var = dataset[name]
+        labels = [str(x) for x in dataset[var.dims[1]].values] if var.ndim == 2 else []
+        out.append((name, var.values, str(var.attrs.get("units", "")),
+                    str(var.attrs.get("long_name", "")), labels))
+    return out
+
+
+def columns(dataset) -> list[Column]:
+    """One column per component of every series, with its own unit."""
+    cols = []
+    for name, values, units, _, labels in _series(dataset):
+        if not labels:
+            cols.append(Column(name, units, values))
+            continue
+        per = [u.strip() for u in units.split(",")]
+        per = per if len(per) == len(labels) else [units] * len(labels)
+        cols += [Column(f"{name}_{label}", unit, values[:, i])
+                 for i, (label, unit) in enumerate(zip(labels, per, strict=True))]
+    return cols
+
+
+def _csv(dataset, path: Path) -> None:
+    cols = columns(dataset)
+    header = ",".join(f"{c.name} [{c.unit}]" for c in cols)
+    table = np.column_stack([c.data.astype(float) for c in cols])
+    np.savetxt(path, table, fmt="%.17g", delimiter=",", header=header, comments="")
+
+
+def _mat(dataset, path: Path) -> None:
+    import scipy.io
+
+    content, units, components, descriptions = {}, {}, {}, {}
+    for name, values, unit, long_name, labels in _series(dataset):
+        content[name] = values.reshape(len(values), -1)
+        units[name] = unit
+        components[name] = ",".join(labels)
+        descriptions[name] = long_name
+    content.update(units=units, components=components, descriptions=descriptions,
+                   scenario_toml=str(dataset.attrs.get("scenario_toml", "")),
+                   mtbsim_version=str(dataset.attrs.get("mtbsim_version", "")))
+    with path.open("wb") as f:
+        scipy.io.savemat(f, content, do_compression=True, oned_as="column")
+
+
+def _parquet(dataset, path: Path) -> None:
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    long_names = {name: ln for name, _, _, ln, _ in _series(dataset)}
+    fields, arrays = [], []
+    for c in columns(dataset):
+        base = next(n for n in long_names if c.name == n or c.name.startswith(n + "_"))
+        fields.append(pa.field(c.name, pa.from_numpy_dtype(c.data.dtype),
+                               metadata={"units": c.unit, "long_name": long_names[base]}))
+        arrays.append(pa.array(c.data))
+    meta = {k: str(v) for k, v in dataset.attrs.items()}
+    table = pa.Table.from_arrays(arrays, schema=pa.schema(fields, metadata=meta))
+    pq.write_table(table, path)
+
+
+def export(directory, fmt: str, out=None, force: bool = False) -> Path:
+    """Write the series of the result folder ``directory`` as ``fmt`` (csv, mat,
+    parquet) to ``out`` (default: ``directory/result.<suffix>``); returns the path.
+
+    An existing file is kept unless ``force``; the file appears whole or not at all.
+    """
+    suffix = FORMATS[fmt]
+    result = load_result(directory)
+    path = output_path(out, Path(directory) / f"result{suffix}", (suffix,), force)
+    writer = {"csv": _csv, "mat": _mat, "parquet": _parquet}[fmt]
+    with atomic(path) as tmp:
+        writer(result.dataset, tmp)
+    return path

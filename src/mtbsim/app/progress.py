@@ -1,0 +1,127 @@
+"""Feedback on long work: progress bars on stderr and the cold-cache notice.
+
+A bar (tqdm) appears only for work that lasts longer than :data:`DELAY` and only when
+stderr is a terminal; otherwise a run or batch that lasted that long ends with one
+summary line. ``quiet`` silences both. The bars are fed through callbacks
+(``mtbsim.simulate(..., progress=bar.update)``), so the run loop knows nothing of them.
+"""
+
+import sys
+import time
+
+DELAY = 2.0
+"""Seconds of work before a bar (or the final summary line) is shown."""
+
+COMPILE_SECONDS = {"swimmer": 40, "closed-loop": 90}
+"""Measured time to compile a mode's kernels into an empty numba cache, s (2-core dev
+box, docs/performance.md)."""
+
+
+def _is_tty(stream) -> bool:
+    return bool(getattr(stream, "isatty", lambda: False)())
+
+
+class RunProgress:
+    """Progress of one run: simulated time, real-time factor and ETA.
+
+    Parameters
+    ----------
+    name : str
+        Shown before the bar.
+    duration : float
+        Simulated time of the whole run, s.
+    quiet : bool
+        No bar and no summary.
+    stream : file, optional
+        Default ``sys.stderr``.
+    """
+
+    def __init__(self, name: str, duration: float, quiet: bool = False, stream=None):
+        self.name, self.duration, self.quiet = name, duration, quiet
+        self.stream = sys.stderr if stream is None else stream
+        self.start = time.perf_counter()
+        self.done = 0.0
+        self._bar = None
+        if not quiet and _is_tty(self.stream):
+            from tqdm import tqdm
+
+            self._bar = tqdm(total=duration, desc=name, file=self.stream, delay=DELAY,
+                             leave=False, dynamic_ncols=True,
+                             bar_format="{desc}: {percentage:3.0f}%|{bar}| "
+                                        "{n:.3g}/{total:.3g} s simulated "
+                                        "[{elapsed}<{remaining}{postfix}]")
+
+    def update(self, simulated: float) -> None:
+        """Callback: the run has reached ``simulated`` seconds."""
+        if self._bar is not None:
+            self._bar.update(simulated - self.done)
+            self._bar.set_postfix_str(f"{self.factor(simulated):.3g}× real time",
+                                      refresh=False)
+        self.done = simulated
+
+    def factor(self, simulated: float | None = None) -> float:
+        """Real-time factor so far: simulated seconds per wall-clock second."""
+        elapsed = time.perf_counter() - self.start
+        return (self.done if simulated is None else simulated) / max(elapsed, 1e-9)
+
+    def close(self) -> None:
+        """Remove the bar; without a terminal, print the summary of a long run."""
+        elapsed = time.perf_counter() - self.start
+        if self._bar is not None:
+            self._bar.close()
+        elif not self.quiet and elapsed >= DELAY:
+            print(f"{self.name}: {self.done:.3g} s simulated in {elapsed:.3g} s "
+                  f"({self.factor():.3g}× real time)", file=self.stream, flush=True)
+
+
+class BatchProgress:
+    """Progress of a batch of runs: runs finished, ETA."""
+
+    def __init__(self, total: int, what: str = "runs", quiet: bool = False, stream=None):
+        self.total, self.what, self.quiet = total, what, quiet
+        self.stream = sys.stderr if stream is None else stream
+        self.start = time.perf_counter()
+        self.done = 0
+        self._bar = None
+        if not quiet and _is_tty(self.stream):
+            from tqdm import tqdm
+
+            self._bar = tqdm(total=total, unit=" " + what.rstrip("s"), file=self.stream,
+                             delay=DELAY, leave=False, dynamic_ncols=True)
+
+    def update(self, done: int = 1) -> None:
+        """Callback: ``done`` more runs have finished."""
+        self.done += done
+        if self._bar is not None:
+            self._bar.update(done)
+
+    def close(self) -> None:
+        """Remove the bar; without a terminal, print the summary of a long batch."""
+        elapsed = time.perf_counter() - self.start
+        if self._bar is not None:
+            self._bar.close()
+        elif not self.quiet and elapsed >= DELAY:
+            print(f"{self.done} {self.what} in {elapsed:.3g} s", file=self.stream,
+                  flush=True)
+
+
+def cold_cache_notice(modes) -> str | None:
+    """One line saying that kernels will be compiled, when numba's cache of a mode's
+    run loop is empty (None when every mode's cache is warm)."""
+    from mtbsim.simulate import closed_loop, swimmer_run
+
+    entry = {"swimmer": swimmer_run.advance, "closed-loop": closed_loop.advance}
+    cold = []
+    for mode in dict.fromkeys(modes):
+        cache = getattr(entry[mode], "_cache", None)
+        index = getattr(getattr(cache, "_cache_file", None), "_index_path", None)
+        if index is not None:
+            from pathlib import Path
+
+            if not Path(index).exists():
+                cold.append(mode)
+    if not cold:
+        return None
+    seconds = sum(COMPILE_SECONDS[m] for m in cold)
+    return (f"mtbsim: compiling the {' and '.join(cold)} kernels into numba's cache, "
+            f"about {seconds} s once; later runs start in seconds")

@@ -1,0 +1,51 @@
+"""Reading a saved result folder and writing files derived from it (plot, export,
+animate, report): one-line errors, no half-written files, no silent overwrites."""
+
+import os
+import secrets
+from contextlib import contextmanager
+from pathlib import Path
+
+from mtbsim.app.config import ConfigError
+
+RESULT_FILES = ("result.nc", "metrics.json", "scenario.toml")
+
+
+def load_result(directory):
+    """:class:`~mtbsim.app.result.Result` of a saved folder; ConfigError if it is none."""
+    from mtbsim.app.result import Result
+
+    directory = Path(directory)
+    if not directory.is_dir():
+        raise ConfigError(f"{directory}: no such result folder")
+    missing = [f for f in RESULT_FILES if not (directory / f).is_file()]
+    if missing:
+        raise ConfigError(f"{directory}: not a result folder (missing {', '.join(missing)})")
+    return Result.load(directory)
+
+
+def output_path(path, default: Path, suffixes: tuple[str, ...], force: bool) -> Path:
+    """The file to write: ``path`` or ``default``, with an allowed suffix; an existing
+    file is an error unless ``force``."""
+    path = Path(default if path is None else path)
+    if path.suffix.lower() not in suffixes:
+        raise ConfigError(f"{path}: expected a file ending in {' or '.join(suffixes)}")
+    if path.exists() and not force:
+        raise ConfigError(f"{path} exists; pass --force to overwrite it")
+    if path.exists() and not path.is_file():
+        raise ConfigError(f"{path} exists and is not a file")
+    return path
+
+
+@contextmanager
+def atomic(path: Path):
+    """Yield a temporary path beside ``path``, moved onto it when the block succeeds
+    (removed when it fails): readers never see a half-written file."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    # a fresh name (not mkstemp, whose file is private): the file gets the usual mode
+    tmp = path.with_name(f".{path.stem}.{os.getpid()}.{secrets.token_hex(4)}{path.suffix}")
+    try:
+        yield tmp
+        tmp.replace(path)
+    finally:
+        tmp.unlink(missing_ok=True)

@@ -1,0 +1,77 @@
+"""The key reference (`mtbsim keys`, docs/scenario.md) and the key errors."""
+
+import re
+from pathlib import Path
+
+import pytest
+
+from mtbsim.app.cli import main
+from mtbsim.app.config import ConfigError, build_scenario, load_scenario
+from mtbsim.app.keys import as_markdown
+from mtbsim.model.scenario import Scenario
+
+DOC = Path(__file__).parents[1] / "docs" / "scenario.md"
+
+
+def _is_table(prop: dict) -> bool:
+    options = prop.get("anyOf", prop.get("oneOf", [prop]))
+    return any("$ref" in o for o in options)
+
+
+def _schema_keys():
+    """(key, is a table) of every record field, from pydantic's JSON schema."""
+    schema = Scenario.model_json_schema()
+    models = [schema, *schema["$defs"].values()]
+    return [(k, _is_table(p)) for m in models for k, p in m.get("properties", {}).items()]
+
+
+def test_docs_scenario_md_is_current():
+    assert DOC.read_text(encoding="utf-8") == as_markdown(), (
+        "docs/scenario.md is stale: python -m mtbsim.app.keys > docs/scenario.md")
+
+
+def test_every_record_key_is_in_the_reference(capsys):
+    assert main(["keys"]) == 0
+    text = capsys.readouterr().out
+    doc = DOC.read_text(encoding="utf-8")
+    keys = _schema_keys()
+    assert len(keys) > 80
+    for key, table in keys:
+        if table:
+            assert re.search(rf"\[(\w+\.)*{key}\]", text), key
+            assert re.search(rf"## \[(\w+\.)*{key}\]", doc), key
+        else:
+            assert f"  {key} = " in text, key
+            assert f"| `{key}` |" in doc, key
+
+
+def test_keys_of_one_section_show_unit_default_and_source(capsys):
+    assert main(["keys", "arm.motor"]) == 0
+    text = capsys.readouterr().out
+    assert "[arm.motor]" in text and "[arm.limits]" not in text
+    assert "resistance = 3.61" in text and "[Ohm]" in text and "maxon" in text
+    assert main(["keys", "arm.mottor"]) == 2
+    assert "did you mean 'arm.motor'" in capsys.readouterr().err
+
+
+def test_an_unknown_key_lists_the_valid_keys_and_a_close_match():
+    with pytest.raises(ConfigError) as info:
+        load_scenario("msr1-wall", **{"swimmer.tail_rat": "130 Hz"})
+    message = str(info.value)
+    assert message.startswith("swimmer.tail_rat: unknown key")
+    assert "did you mean 'tail_rate'" in message
+    assert "head_semi_minor" in message and "\n" not in message
+
+
+def test_an_unknown_key_in_a_tagged_table_names_it_as_written():
+    with pytest.raises(ConfigError, match=r"^field\.vectorz: .*'vectors'.*kind, times, vectors"):
+        load_scenario("msr1-uturn", **{"field.vectorz": []})
+
+
+def test_every_missing_key_is_listed_at_once():
+    with pytest.raises(ConfigError) as info:
+        build_scenario({"swimmer": {"head_semi_major": 1e-6}})
+    message = str(info.value)
+    for key in ("head_semi_minor", "density", "magnetic_moment", "tail_rate"):
+        assert f"swimmer.{key}" in message
+    assert "swimmer.head_semi_major" not in message

@@ -1,0 +1,70 @@
+"""Units as people write them, read by pint at the configuration boundary."""
+
+import math
+
+import pytest
+
+from mtbsim.app.config import ConfigError, load_scenario
+from mtbsim.model.units import DIMENSIONS, to_si
+
+
+@pytest.mark.parametrize(
+    ("text", "dimension", "si"),
+    [
+        # a rotation rate in Hz counts turns: 130 Hz is 816.8 rad/s, not 130 rad/s
+        ("130 Hz", "angular_rate", 2 * math.pi * 130),
+        ("600 rpm", "angular_rate", 2 * math.pi * 10),
+        ("816.8 rad/s", "angular_rate", 816.8),
+        ("90 deg/s", "angular_rate", math.pi / 2),
+        ("5 kHz", "frequency", 5000.0),
+        ("300 rpm", "frequency", 5.0),
+        ("1 mPa s", "viscosity", 1e-3),
+        ("1.002 cP", "viscosity", 1.002e-3),
+        ("0.62 \u00b5m", "length", 0.62e-6),  # MICRO SIGN
+        ("0.62 \u03bcm", "length", 0.62e-6),  # GREEK SMALL LETTER MU
+        ("0.62 um", "length", 0.62e-6),
+        ("2e-16 A m^2", "magnetic_moment", 2e-16),
+        ("2e-16 A·m²", "magnetic_moment", 2e-16),
+        ("1.1 g/cm^3", "density", 1100.0),
+        ("87.3 mrad", "angle", 0.0873),
+        ("5 deg", "angle", math.radians(5)),
+        ("121 rpm/V", "speed_constant", 121 / 60),
+        ("2 s", "time", 2.0),
+        ("250 us", "time", 250e-6),
+        ("135 g cm2", "moment_of_inertia", 135e-7),
+        ("3.61 Ohm", "resistance", 3.61),
+        ("1.73 mH", "inductance", 1.73e-3),
+        ("78.6 mN m/A", "torque_constant", 78.6e-3),
+        ("2 mT", "magnetic_flux_density", 2e-3),
+        ("-3", "length", -3.0),
+    ],
+)
+def test_each_unit_form_parses_to_its_si_value(text, dimension, si):
+    assert to_si(text, dimension) == pytest.approx(si, rel=1e-12)
+
+
+def test_a_wrong_dimension_is_named_in_words():
+    with pytest.raises(ValueError, match="expected an angular rate, got a mass"):
+        to_si("3 kg", "angular_rate")
+    with pytest.raises(ValueError, match="expected a length, got a speed"):
+        to_si("3 m/s", "length")
+    with pytest.raises(ValueError, match="unknown unit 'parsecz'"):
+        to_si("3 parsecz", "length")
+    with pytest.raises(ValueError, match="cannot read"):
+        to_si("fast", "angular_rate")
+
+
+def test_every_dimension_has_a_consistent_si_unit():
+    for name, dim in DIMENSIONS.items():
+        assert to_si(f"1 {dim.unit}", name) == pytest.approx(1.0), name
+
+
+def test_units_reach_the_records():
+    sc = load_scenario("msr1-wall", **{"swimmer.tail_rate": "130 Hz",
+                                       "fluid.viscosity": "1 cP",
+                                       "arm.motor.speed_constant": "121 rpm/V"})
+    assert sc.swimmer.tail_rate == pytest.approx(816.814, rel=1e-5)
+    assert sc.fluid.viscosity == pytest.approx(1e-3)
+    assert sc.arm.motor.speed_constant == pytest.approx(121 / 60)
+    with pytest.raises(ConfigError, match=r"^swimmer\.tail_rate: expected an angular rate"):
+        load_scenario("msr1-wall", **{"swimmer.tail_rate": "2 g"})
