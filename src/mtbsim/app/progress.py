@@ -12,9 +12,9 @@ import time
 DELAY = 2.0
 """Seconds of work before a bar (or the final summary line) is shown."""
 
-COMPILE_SECONDS = {"swimmer": 40, "closed-loop": 90}
+COMPILE_SECONDS = {"swimmer": 45, "closed-loop": 190}
 """Measured time to compile a mode's kernels into an empty numba cache, s (2-core dev
-box, docs/performance.md)."""
+box shared by several jobs; docs/performance.md)."""
 
 
 def _is_tty(stream) -> bool:
@@ -123,5 +123,6 @@ def cold_cache_notice(modes) -> str | None:
     if not cold:
         return None
     seconds = sum(COMPILE_SECONDS[m] for m in cold)
-    return (f"mtbsim: compiling the {' and '.join(cold)} kernels into numba's cache, "
-            f"about {seconds} s once; later runs start in seconds")
+    took = f"{seconds} s" if seconds < 90 else f"{seconds / 60:.0f} min"
+    return (f"mtbsim: compiling the {' and '.join(cold)} kernels into numba's cache "
+            f"(once, up to about {took}); later runs start in seconds")

@@ -14,7 +14,9 @@ rate of ``"130 Hz"`` would become 130 rad/s, when it means 130 turns per second
 unit time where the parameter is an angular rate, and an angular rate (``rpm``) given
 where a parameter is a frequency counts turns.
 
-pint is imported, and its registry built (~0.5 s), only when a value carries a unit.
+pint is imported (~0.3 s) and its registry built only when a value carries a unit;
+the parsed definitions are cached in the user's cache folder (``platformdirs``:
+``~/.cache/mtbsim``), which brings the registry from ~0.5 s to ~0.05 s.
 """
 
 import functools
@@ -73,9 +75,8 @@ _SPELLINGS = (
 )
 
 
-@functools.cache
-def _registry():
-    """pint's default units with the radian as a dimension (built once per process)."""
+def _definitions() -> str:
+    """pint's default definitions with the radian made a dimension."""
     import pint
 
     folder = Path(pint.__file__).parent
@@ -87,8 +88,44 @@ def _registry():
             lines.append("radian = [angle] = rad")
         else:
             lines.append(line)
-    ureg = pint.UnitRegistry(None)
-    ureg.load_definitions(lines)
+    return "\n".join(lines) + "\n"
+
+
+def _cached_file(text: str) -> Path | None:
+    """The definitions as a file in the user's cache folder (pint then caches its
+    parse, ~0.5 s, beside it); None when the folder cannot be written."""
+    import hashlib
+    import os
+
+    import platformdirs
+
+    digest = hashlib.sha256(text.encode()).hexdigest()[:16]
+    path = platformdirs.user_cache_path("mtbsim") / f"units-{digest}.txt"
+    try:
+        if not path.exists():
+            path.parent.mkdir(parents=True, exist_ok=True)
+            tmp = path.with_name(f".{path.name}.{os.getpid()}")
+            tmp.write_text(text, encoding="utf-8")
+            tmp.replace(path)
+        return path
+    except OSError:
+        return None
+
+
+@functools.cache
+def _registry():
+    """pint's default units with the radian as a dimension (built once per process;
+    the parsed definitions are cached on disk by pint)."""
+    import pint
+
+    text = _definitions()
+    path = _cached_file(text)
+    if path is None:
+        ureg = pint.UnitRegistry(None)
+        ureg.load_definitions(text.splitlines())
+    else:
+        ureg = pint.UnitRegistry(None, cache_folder=path.parent / "pint")
+        ureg.load_definitions(path)
     if "[angle]" not in ureg.Unit("rad").dimensionality:
         raise RuntimeError("pint's definitions changed: the radian is no longer '[]'")
     return ureg
