@@ -63,7 +63,7 @@ def test_a_cold_numba_cache_is_announced_in_one_line(tmp_path):
     out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
                          text=True, check=True).stdout.strip()
     assert out.startswith("mtbsim: compiling the closed-loop and swimmer kernels")
-    assert "min" in out and "\n" not in out
+    assert "about 90 s" in out and "\n" not in out
 
 
 def test_step_metrics_of_a_first_order_and_an_underdamped_response():

@@ -52,6 +52,16 @@ def _positive(text: str) -> float:
     return value
 
 
+def _window(text: str) -> tuple[float, float]:
+    try:
+        t0, t1 = (float(x) for x in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected T0,T1 in seconds, got {text!r}") from None
+    if not 0 <= t0 < t1:
+        raise argparse.ArgumentTypeError(f"expected 0 <= T0 < T1, got {text!r}")
+    return t0, t1
+
+
 def _add(sub, name: str, summary: str, description: str, examples: str = ""):
     epilog = f"examples:\n{examples}" if examples else None
     return sub.add_parser(name, help=summary, description=description, epilog=epilog,
@@ -135,7 +145,8 @@ def _parser() -> argparse.ArgumentParser:
                 "Redraw the figures of a saved result folder without simulating (the "
                 "same code draws\na run's own figures).",
                 "  mtbsim plot results/paper-i\n"
-                "  mtbsim plot results/paper-i --format pdf --out paper-figures")
+                "  mtbsim plot results/paper-i --format pdf --out paper-figures\n"
+                "  mtbsim plot results/paper-i --inset 2.0,2.1 --dpi 200")
     plot.add_argument("directory", type=Path, metavar="DIR", help="a result folder")
     plot.add_argument("--format", choices=("png", "pdf", "svg"), default="png",
                       help="file format (default: png)")
@@ -143,6 +154,9 @@ def _parser() -> argparse.ArgumentParser:
                       help="resolution of raster figures, dots per inch (default: 100)")
     plot.add_argument("--out", type=Path, metavar="FOLDER",
                       help="where to write the figures (default: DIR)")
+    plot.add_argument("--inset", type=_window, metavar="T0,T1",
+                      help="time window of the zoomed insets, s (default: 0.1 s around "
+                           "the largest heading error)")
 
     exp = _add(sub, "export", "write the time series as CSV, MATLAB .mat or Parquet",
                "Write the time series of a saved result with their units: csv (one column "
@@ -303,7 +317,8 @@ def _dispatch(args) -> int:
     elif args.command == "plot":
         from mtbsim.app.plots import plot_saved
 
-        files = plot_saved(args.directory, args.out, fmt=args.format, dpi=args.dpi)
+        files = plot_saved(args.directory, args.out, fmt=args.format, dpi=args.dpi,
+                           inset=args.inset)
         print(f"{len(files)} figures -> {files[0].parent if files else args.directory}")
     elif args.command == "export":
         from mtbsim.app.export import export

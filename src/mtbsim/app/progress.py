@@ -12,9 +12,9 @@ import time
 DELAY = 2.0
 """Seconds of work before a bar (or the final summary line) is shown."""
 
-COMPILE_SECONDS = {"swimmer": 45, "closed-loop": 190}
-"""Measured time to compile a mode's kernels into an empty numba cache, s (2-core dev
-box shared by several jobs; docs/performance.md)."""
+COMPILE_SECONDS = {"swimmer": 30, "closed-loop": 60}
+"""Time to compile a mode's kernels into an empty numba cache on an idle 2-core machine,
+s (docs/performance.md: 52 s for the first paper-i run; 190 s at load average 16)."""
 
 
 def _is_tty(stream) -> bool:
@@ -123,6 +123,7 @@ def cold_cache_notice(modes) -> str | None:
     if not cold:
         return None
     seconds = sum(COMPILE_SECONDS[m] for m in cold)
-    took = f"{seconds} s" if seconds < 90 else f"{seconds / 60:.0f} min"
+    took = f"{seconds} s"
     return (f"mtbsim: compiling the {' and '.join(cold)} kernels into numba's cache "
-            f"(once, up to about {took}); later runs start in seconds")
+            f"(once: about {took} on an idle 2-core machine, longer on a busy one); "
+            "later runs start in seconds")
