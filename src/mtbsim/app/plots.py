@@ -76,12 +76,14 @@ _METADATA = {".png": {"Software": None}, ".pdf": {"Creator": None, "Producer": N
 """No dates or versions in the files: the same result redraws to the same bytes."""
 
 
-def _free_corner(ax, t, y, size=(0.36, 0.36)):
-    """An inset box [x0, y0, w, h] (axes fraction) over no data, else None."""
+def _free_corner(ax, size=(0.36, 0.36)):
+    """An inset box [x0, y0, w, h] (axes fraction) over none of the axes' lines, else
+    None."""
     x0, x1 = ax.get_xlim()
     y0, y1 = ax.get_ylim()
-    u = (np.asarray(t) - x0) / (x1 - x0)
-    v = (np.asarray(y) - y0) / (y1 - y0)
+    xy = np.vstack([line.get_xydata() for line in ax.get_lines()])
+    u = (xy[:, 0] - x0) / (x1 - x0)
+    v = (xy[:, 1] - y0) / (y1 - y0)
     w, h = size
     for bx, by in ((0.62, 0.6), (0.02, 0.6), (0.62, 0.14), (0.02, 0.14)):
         inside = (u > bx - 0.02) & (u < bx + w + 0.02) & (v > by - 0.04) & (v < by + h + 0.04)
@@ -96,8 +98,7 @@ def _inset(ax, t, y, window, **kw):
     sel = (t >= window[0]) & (t <= window[1])
     if sel.sum() < 2:
         return
-    tt, yy = _thin(t, y)
-    box = _free_corner(ax, tt, yy)
+    box = _free_corner(ax)
     if box is None:  # the data fill the axes: make room above them
         lo, hi = ax.get_ylim()
         ax.set_ylim(lo, hi + 1.1 * (hi - lo))
@@ -187,6 +188,7 @@ def _position_figure(s, out: Path, name: str, fmt: str, dpi: float) -> Path:
         _legend(ax, ncol=2)
         ax = axes[1, col]
         _line(ax, t, s["pwm_duty"][:, joint], lw=0.5)
+        ax.ticklabel_format(axis="y", style="sci", scilimits=(-2, 3))  # alike in (c), (d)
         ax.set(xlabel="time (s)", ylabel=f"PWM duty, joint {JOINTS[joint]}")
         _title(ax, f"({'cd'[col]}) PWM of the {label} motion")
     return _save(fig, out / f"tracking_xy.{fmt}", dpi,
@@ -196,8 +198,9 @@ def _position_figure(s, out: Path, name: str, fmt: str, dpi: float) -> Path:
 
 def _heading_figure(s, out: Path, name: str, fmt: str, dpi: float, inset,
                     lead_limit: float | None) -> Path:
-    """Fig. 4 / Fig. 6 of the paper: yaw and reference, the magnet's lead over the
-    swimmer's yaw, yaw motor current and PWM."""
+    """Fig. 4 / Fig. 6 of the paper, panels (a)-(c): yaw and reference, yaw motor
+    current and PWM; (d) the magnet's yaw beside the swimmer's (their difference, which
+    the 0.1 rad scale of (a) cannot show)."""
     t = s["time"]
     window = _window(s, inset)
     fig, (a, b, c, d) = _subplots(4, 1, figsize=(9, 10), name=name, sharex=True)
@@ -209,29 +212,29 @@ def _heading_figure(s, out: Path, name: str, fmt: str, dpi: float, inset,
     _title(a, "(a) heading")
     _legend(a)
     _inset(a, t, yaw, window)
+    current = s["motor_current"][:, 2]
+    _line(b, t, current, lw=0.5)
+    b.set(ylabel="current (A)")
+    _title(b, "(b) yaw motor current")
+    _inset(b, t, current, window)
+    duty = s["pwm_duty"][:, 2]
+    _line(c, t, duty, lw=0.5)
+    c.set(ylabel="PWM duty")
+    _title(c, "(c) yaw PWM")
+    _inset(c, t, duty, window)
     lead = np.degrees(s["magnet_yaw"] - yaw)
-    _line(b, t, lead, lw=0.6, color="C1", label="magnet − swimmer")
-    title = "(b) magnet yaw beside swimmer yaw"
+    _line(d, t, lead, lw=0.6, color="C1", label="magnet yaw − swimmer yaw")
+    title = "(d) magnet yaw beside swimmer yaw"
     if lead_limit:  # the limit lines only where they do not flatten the signal
         limit = np.degrees(lead_limit)
         if np.max(np.abs(lead)) > 0.3 * limit:
             for sign in (1, -1):
-                b.axhline(sign * limit, color="0.4", ls=":", lw=0.8,
+                d.axhline(sign * limit, color="0.4", ls=":", lw=0.8,
                           label="allowed lead" if sign > 0 else None)
         title += f" (allowed lead ±{limit:.3g}°)"
-    b.set(ylabel="lead (deg)")
-    _title(b, title)
-    _legend(b, ncol=2)
-    current = s["motor_current"][:, 2]
-    _line(c, t, current, lw=0.5)
-    c.set(ylabel="current (A)")
-    _title(c, "(c) yaw motor current")
-    _inset(c, t, current, window)
-    duty = s["pwm_duty"][:, 2]
-    _line(d, t, duty, lw=0.5)
-    d.set(xlabel="time (s)", ylabel="PWM duty")
-    _title(d, "(d) yaw PWM")
-    _inset(d, t, duty, window)
+    d.set(xlabel="time (s)", ylabel="lead (deg)")
+    _title(d, title)
+    _legend(d, ncol=2)
     return _save(fig, out / f"heading.{fmt}", dpi,
                  {"left": 0.11, "right": 0.97, "bottom": 0.06, "top": 0.93,
                   "hspace": 0.38})
