@@ -69,8 +69,8 @@ _OTHER_WORDS = {"m/s": "a speed", "m/s**2": "an acceleration", "N": "a force",
 _NUMBER = r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?"
 _QUANTITY = re.compile(rf"^\s*({_NUMBER})\s*(.*?)\s*$")
 _SPELLINGS = (
-    (re.compile(r"\bOhm\b"), "ohm"),
-    (re.compile(r"(?<=[A-Za-zµμ])(\d+)"), r"**\1"),  # "cm2" -> "cm**2"
+    (re.compile(r"Ohm\b"), "ohm"),  # also "kOhm", "MOhm"
+    (re.compile(r"(?<=[A-Za-zµμ])(-?\d+)"), r"**\1"),  # "cm2" -> "cm**2", "m-3" -> "m**-3"
     (re.compile(r"[·⋅×]"), "*"),
 )
 
