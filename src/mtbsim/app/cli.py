@@ -127,7 +127,8 @@ def _parser() -> argparse.ArgumentParser:
     _scenario_options(sw)
     sw.add_argument("--jobs", type=_jobs, default=cores, metavar="N",
                     help=f"runs in parallel, at least 1 (default: every core, {cores})")
-    sw.add_argument("--quiet", action="store_true", help="no progress bar")
+    sw.add_argument("--quiet", action="store_true",
+                    help="no progress bar and no compilation notice")
 
     _add(sub, "presets", "list the shipped scenarios with their descriptions",
          "List the scenario presets shipped with mtbsim, each with the first sentence of "
@@ -286,13 +287,17 @@ def _keys(section: str | None) -> None:
 
 def _sweep(args) -> None:
     from mtbsim.app.config import parse_assignment
-    from mtbsim.app.progress import BatchProgress
+    from mtbsim.app.progress import BatchProgress, cold_cache_notice
     from mtbsim.app.study import sweep, write_csv
 
     overrides = dict(parse_assignment(a) for a in args.set)
     if args.duration is not None:
         overrides["simulation.duration"] = args.duration
     values = [parse_assignment(f"v={v}")[1] for v in args.values]
+    notice = None if args.quiet else cold_cache_notice(
+        [_load(args.scenario, args.set, args.duration).mode])
+    if notice:
+        print(notice, file=sys.stderr, flush=True)
     batch = BatchProgress(len(values), quiet=args.quiet)
     rows = sweep(args.scenario, args.key, values, workers=args.jobs,
                  progress=batch.update, **overrides)
