@@ -305,53 +305,48 @@ def _sweep(args) -> None:
     print(f"{len(rows)} runs -> {write_csv(rows, args.out)}")
 
 
-def _dispatch(args) -> int:
-    if args.command == "presets":
-        _presets()
-    elif args.command == "keys":
-        _keys(args.section)
-    elif args.command == "validate":
-        from mtbsim.app.config import scenario_to_toml
-
-        print(scenario_to_toml(_load(args.scenario, args.set, None)), end="")
-    elif args.command == "run":
-        _run(args.scenarios, args.out, args.set, args.duration, not args.no_figures,
-             args.jobs, args.quiet)
-    elif args.command == "sweep":
-        _sweep(args)
-    elif args.command == "plot":
-        from mtbsim.app.plots import plot_saved
-
-        files = plot_saved(args.directory, args.out, fmt=args.format, dpi=args.dpi,
-                           inset=args.inset)
-        print(f"{len(files)} figures -> {files[0].parent if files else args.directory}")
-    elif args.command == "export":
-        from mtbsim.app.export import export
-
-        print(export(args.directory, args.to, args.out, force=args.force))
-    elif args.command == "animate":
-        from mtbsim.app.animate import animate
-
-        print(animate(args.directory, args.out, speed=args.speed, fps=args.fps,
-                      force=args.force))
-    elif args.command == "report":
-        from mtbsim.app.report import write_report
-
-        print(write_report(args.directory, args.out, force=args.force))
-    elif args.command == "bench":
-        from mtbsim.app.bench import main as bench_main
-
-        return bench_main(["--quick"] if args.quick else [])
-    elif args.command == "run-main":
-        _run(MAIN_JOB, args.out, [], None, True, len(os.sched_getaffinity(0)))
-    return 0
-
-
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``mtbsim`` command; returns the exit status."""
     args = _parser().parse_args(argv)
     try:
-        return _dispatch(args)
+        if args.command == "presets":
+            _presets()
+        elif args.command == "keys":
+            _keys(args.section)
+        elif args.command == "validate":
+            from mtbsim.app.config import scenario_to_toml
+
+            print(scenario_to_toml(_load(args.scenario, args.set, None)), end="")
+        elif args.command == "run":
+            _run(args.scenarios, args.out, args.set, args.duration, not args.no_figures,
+                 args.jobs, args.quiet)
+        elif args.command == "sweep":
+            _sweep(args)
+        elif args.command == "plot":
+            from mtbsim.app.plots import plot_saved
+
+            files = plot_saved(args.directory, args.out, fmt=args.format, dpi=args.dpi,
+                               inset=args.inset)
+            print(f"{len(files)} figures -> {files[0].parent if files else args.directory}")
+        elif args.command == "export":
+            from mtbsim.app.export import export
+
+            print(export(args.directory, args.to, args.out, force=args.force))
+        elif args.command == "animate":
+            from mtbsim.app.animate import animate
+
+            print(animate(args.directory, args.out, speed=args.speed, fps=args.fps,
+                          force=args.force))
+        elif args.command == "report":
+            from mtbsim.app.report import write_report
+
+            print(write_report(args.directory, args.out, force=args.force))
+        elif args.command == "bench":
+            from mtbsim.app.bench import main as bench_main
+
+            return bench_main(["--quick"] if args.quick else [])
+        elif args.command == "run-main":
+            _run(MAIN_JOB, args.out, [], None, True, len(os.sched_getaffinity(0)))
     except Exception as exc:
         from mtbsim.app.config import ConfigError  # imported only once there is an error
         from mtbsim.simulate.runs import SimulationError
@@ -360,6 +355,7 @@ def main(argv: list[str] | None = None) -> int:
             raise
         print(f"mtbsim: error: {exc}", file=sys.stderr)
         return 2
+    return 0
 
 
 if __name__ == "__main__":
