@@ -49,7 +49,7 @@ def test_keys_of_one_section_show_unit_default_and_source(capsys):
     assert main(["keys", "arm.motor"]) == 0
     text = capsys.readouterr().out
     assert "[arm.motor]" in text and "[arm.limits]" not in text
-    assert "resistance = 3.61" in text and "[Ohm]" in text and "maxon" in text
+    assert "resistance = 3.61    (quantity in Ohm, > 0)" in text and "maxon" in text
     assert main(["keys", "arm.mottor"]) == 2
     assert "did you mean 'arm.motor'" in capsys.readouterr().err
 

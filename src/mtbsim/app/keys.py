@@ -32,6 +32,7 @@ class Key(NamedTuple):
     name: str
     type: str
     unit: str
+    limits: str
     default: str
     doc: str
 
@@ -224,8 +225,8 @@ def _walk(record, section: str, variant: str, out: list) -> None:
         unit = DIMENSIONS[dimension].symbol if dimension else ""
         kind = _type(info.annotation, dimension)
         limits = _constraints(info)
-        keys.append(Key(name, f"{kind}, {limits}" if limits else kind, unit,
-                        _default(section, name, info), _doc(section, name, record)))
+        keys.append(Key(name, kind, unit, limits, _default(section, name, info),
+                        _doc(section, name, record)))
     doc = " ".join((record.__doc__ or "").split())
     out.append(Table(section, variant, doc, tuple(keys)))
     for child, path, tag in children:
@@ -264,8 +265,9 @@ def as_text(chosen: list[Table], width: int = 100) -> str:
     for table in chosen:
         lines.append(f"{_title(table)}: {table.doc}" if table.doc else _title(table))
         for key in table.keys:
-            unit = f" [{key.unit}]" if key.unit else ""
-            lines.append(f"  {key.name} = {key.default}    ({key.type}{unit})")
+            kind = f"{key.type} in {key.unit}" if key.unit else key.type
+            kind += f", {key.limits}" if key.limits else ""
+            lines.append(f"  {key.name} = {key.default}    ({kind})")
             if key.doc:
                 lines += textwrap.wrap(key.doc, width, initial_indent="      ",
                                        subsequent_indent="      ")
@@ -298,8 +300,9 @@ def as_markdown() -> str:
             continue
         lines += ["| key | type | unit | default | meaning and source |",
                   "| --- | --- | --- | --- | --- |"]
-        lines += [f"| `{k.name}` | {_cell(k.type)} | {_cell(k.unit)} | {_cell(k.default)} "
-                  f"| {_cell(k.doc)} |" for k in table.keys]
+        lines += [f"| `{k.name}` | {_cell(k.type + (', ' + k.limits if k.limits else ''))} "
+                  f"| {_cell(k.unit)} | {_cell(k.default)} | {_cell(k.doc)} |"
+                  for k in table.keys]
         lines.append("")
     return "\n".join(lines)
 
