@@ -96,6 +96,8 @@ def test_a_step_reference_run_reports_its_step_metrics():
     assert m["step_rad"] == pytest.approx(np.radians(5))
     assert 0.0 < m["rise_time_s"] < 0.3
     assert m["settling_band_fraction"] == 0.02
+    # sweeps (metrics only, no series kept) report the same
+    assert mtbsim.simulate_many([sc], keep_series=False)[0]["step_response"] == m
 
 
 def test_jobs_must_be_at_least_one(capsys):

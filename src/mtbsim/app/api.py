@@ -5,6 +5,8 @@ import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 
+import numpy as np
+
 from mtbsim import __version__
 from mtbsim.app.config import scenario_to_toml
 from mtbsim.app.netcdf import dataset_from_chunks, stream_to_netcdf
@@ -69,15 +71,27 @@ def simulate(scenario: Scenario, stream_to: str | Path | None = None,
     return result
 
 
+_STEP_SERIES = ("time", "heading_reference", "swimmer_yaw")
+"""What the step-response metrics read."""
+
+
 def _is_step(scenario: Scenario) -> bool:
     return scenario.control is not None and scenario.control.reference.kind == "step"
 
 
 def _metrics_only(scenario: Scenario) -> dict:
     run = Run(scenario)
-    for _ in run.chunks():
-        pass
-    return run.metrics()
+    kept = {k: [] for k in _STEP_SERIES} if _is_step(scenario) else {}
+    for chunk in run.chunks():  # a step reference keeps its three series for the metrics
+        for name, parts in kept.items():
+            parts.append(chunk[name])
+    metrics = run.metrics()
+    if kept:
+        series = {name: np.concatenate(parts) for name, parts in kept.items()}
+        step = heading_step_metrics(series, scenario)
+        if step is not None:
+            metrics["step_response"] = step
+    return metrics
 
 
 def _one_step(scenario: Scenario) -> Scenario:
