@@ -75,3 +75,8 @@ def test_every_missing_key_is_listed_at_once():
     for key in ("head_semi_minor", "density", "magnetic_moment", "tail_rate"):
         assert f"swimmer.{key}" in message
     assert "swimmer.head_semi_major" not in message
+
+
+def test_an_error_in_a_tagged_table_is_named_without_the_tag():
+    with pytest.raises(ConfigError, match=r"^field: times must start at 0"):  # not field.uniform
+        load_scenario("msr1-uturn", **{"field.times": [1.0, 3.0]})

@@ -93,10 +93,6 @@ def _apply_species(tree: dict) -> None:
     tree["swimmer"] = {**SPECIES[species], **swimmer}
 
 
-def _location(loc) -> str:
-    return ".".join(str(p) for p in loc if not str(p).startswith(("function-", "tagged")))
-
-
 def _message(exc: ValidationError) -> str:
     """One line for a validation error: an unknown key with the valid keys of its table
     (and a close match), else every missing key at once, else the first error."""
@@ -117,7 +113,7 @@ def _message(exc: ValidationError) -> str:
             return f"{keys[0]}: missing required key"
         return f"missing required keys: {', '.join(keys)}"
     err = errors[0]
-    loc = _location(err["loc"])
+    loc = ".".join(record_at(err["loc"])[0])  # as written: without union tags
     msg = err["msg"].removeprefix("Value error, ")
     return f"{loc}: {msg}" if loc else msg
 
