@@ -9,21 +9,49 @@ Quick use::
 Importing the package points numba's cache at a folder keyed by a hash of the
 compiled sources (:func:`mtbsim._kernel_cache.use_kernel_cache`) before any kernel is
 defined, so the cache can never serve code older than the sources.
+
+The names below are imported on first use, so that ``import mtbsim`` (and
+``mtbsim --help``) loads neither numba nor the compiled kernels.
 """
+
+import importlib
 
 __version__ = "0.1.0"
 
 from mtbsim._kernel_cache import use_kernel_cache
 
-use_kernel_cache(__version__)
+use_kernel_cache(__version__)  # before any kernel is defined
 
-from mtbsim.app.api import simulate, simulate_many  # noqa: E402
-from mtbsim.app.config import ConfigError, load_scenario, preset_names  # noqa: E402
-from mtbsim.app.plant import Plant  # noqa: E402
-from mtbsim.app.result import Result  # noqa: E402
-from mtbsim.simulate.runs import SimulationError  # noqa: E402
+# load the (light) subpackage mtbsim.simulate first: importing it later would rebind
+# the name ``mtbsim.simulate`` from the function below to the subpackage
+importlib.import_module("mtbsim.simulate")
+
+_EXPORTS = {
+    "ConfigError": "mtbsim.app.config", "load_scenario": "mtbsim.app.config",
+    "preset_names": "mtbsim.app.config", "Result": "mtbsim.app.result",
+    "Plant": "mtbsim.app.plant",
+    "simulate_many": "mtbsim.app.api",
+    "SimulationError": "mtbsim.simulate.runs",
+}
 
 __all__ = [
     "ConfigError", "Plant", "Result", "SimulationError", "__version__", "load_scenario",
     "preset_names", "simulate", "simulate_many",
 ]
+
+
+def simulate(scenario, stream_to=None, progress=None, controller=None):
+    """Run a scenario and return its result: :func:`mtbsim.app.api.simulate`."""
+    from mtbsim.app.api import simulate as run
+
+    return run(scenario, stream_to=stream_to, progress=progress, controller=controller)
+
+
+def __getattr__(name: str):
+    if name in _EXPORTS:
+        return getattr(importlib.import_module(_EXPORTS[name]), name)
+    raise AttributeError(f"module 'mtbsim' has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted(__all__)

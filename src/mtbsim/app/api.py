@@ -7,7 +7,7 @@ import platform
 import subprocess
 import sys
 import time
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from datetime import UTC, datetime
 from importlib import metadata
 from pathlib import Path
@@ -20,6 +20,7 @@ from mtbsim.app.config import load_scenario, scenario_to_toml
 from mtbsim.app.controllers import load_controller
 from mtbsim.app.netcdf import dataset_from_chunks, stream_to_netcdf
 from mtbsim.app.result import Result
+from mtbsim.app.step_response import heading_step_metrics
 from mtbsim.model.scenario import Scenario
 from mtbsim.simulate.runs import (
     CLOSED_LOOP_SERIES,
@@ -92,8 +93,19 @@ def output_bytes(scenario: Scenario) -> int:
     return rows * per_row
 
 
+PROGRESS_ROWS = 256
+"""Output rows per chunk when a progress callback is given (one update per chunk)."""
+
+
+def _reporting(chunks, progress):
+    for chunk in chunks:
+        if len(chunk["time"]):
+            progress(float(chunk["time"][-1]))
+        yield chunk
+
+
 def simulate(scenario: Scenario | str | Path, stream_to: str | Path | None = None,
-             controller=None) -> Result:
+             controller=None, progress=None) -> Result:
     """Run a scenario and return its :class:`~mtbsim.app.result.Result`.
 
     Parameters
@@ -108,6 +120,10 @@ def simulate(scenario: Scenario | str | Path, stream_to: str | Path | None = Non
         ``__call__(obs) -> command``); default: the one named by
         ``control.controller``.
 
+    progress : callable, optional
+        Called with the simulated time reached, s, after each chunk of
+        :data:`PROGRESS_ROWS` output rows (e.g. ``mtbsim.app.progress.RunProgress``).
+
     Notes
     -----
     The wall time goes into ``Result.provenance`` and into the ``wall_time_s``
@@ -120,25 +136,39 @@ def simulate(scenario: Scenario | str | Path, stream_to: str | Path | None = Non
     start = time.perf_counter()
     if scenario.mode == "closed-loop" and scenario.control.kind == "python":
         controller = controller or load_controller(scenario)
-    run = Run(scenario, controller=controller)
+    rows = {} if progress is None else {"chunk_rows": PROGRESS_ROWS}
+    run = Run(scenario, controller=controller, **rows)
+    chunks = run.chunks() if progress is None else _reporting(run.chunks(), progress)
     attrs = dataset_attributes(scenario, information)
     if stream_to is None:
-        dataset = dataset_from_chunks(run.series, run.chunks(), attrs)
+        dataset = dataset_from_chunks(run.series, chunks, attrs)
     else:
         try:
-            stream_to_netcdf(Path(stream_to), run.series, run.chunks(), attrs)
+            stream_to_netcdf(Path(stream_to), run.series, chunks, attrs)
         except BaseException:
             Path(stream_to).unlink(missing_ok=True)  # no half-written result
             raise
         dataset = None  # opened lazily from the file
     metrics = run.metrics()
+    result = Result(dataset, metrics, scenario, path=stream_to, provenance=information)
+    step = heading_step_metrics(result.series(), scenario) if _is_step(scenario) else None
+    if step is not None:
+        metrics["step_response"] = step
     information["wall_time_s"] = time.perf_counter() - start
     if dataset is None:
         with h5netcdf.File(stream_to, "a") as f:
             f.attrs["wall_time_s"] = information["wall_time_s"]
     else:
         dataset.attrs["wall_time_s"] = information["wall_time_s"]
-    return Result(dataset, metrics, scenario, path=stream_to, provenance=information)
+    return result
+
+
+_STEP_SERIES = ("time", "heading_reference", "swimmer_yaw")
+"""What the step-response metrics read."""
+
+
+def _is_step(scenario: Scenario) -> bool:
+    return scenario.control is not None and scenario.control.reference.kind == "step"
 
 
 def _metrics_only(scenario: Scenario) -> dict:
@@ -146,9 +176,17 @@ def _metrics_only(scenario: Scenario) -> dict:
     if scenario.mode == "closed-loop" and scenario.control.kind == "python":
         controller = load_controller(scenario)
     run = Run(scenario, controller=controller)
-    for _ in run.chunks():
-        pass
-    return run.metrics()
+    kept = {k: [] for k in _STEP_SERIES} if _is_step(scenario) else {}
+    for chunk in run.chunks():  # a step reference keeps its three series for the metrics
+        for name, parts in kept.items():
+            parts.append(chunk[name])
+    metrics = run.metrics()
+    if kept:
+        series = {name: np.concatenate(parts) for name, parts in kept.items()}
+        step = heading_step_metrics(series, scenario)
+        if step is not None:
+            metrics["step_response"] = step
+    return metrics
 
 
 def _first_steps(scenario: Scenario, steps: int = 1) -> Scenario:
@@ -173,7 +211,8 @@ def expected_wall_time(scenario: Scenario, steps: int = 2000) -> float:
     return (time.perf_counter() - start) * n_steps / steps
 
 
-def simulate_many(scenarios, workers: int | None = None, keep_series: bool = True) -> list:
+def simulate_many(scenarios, workers: int | None = None, keep_series: bool = True,
+                  progress=None) -> list:
     """Run several scenarios on every core (one process per core).
 
     Parameters
@@ -185,6 +224,9 @@ def simulate_many(scenarios, workers: int | None = None, keep_series: bool = Tru
     keep_series : bool
         True returns :class:`Result` objects (time series in memory); False returns
         only the metrics dicts, which is what sweeps and tuning need.
+    progress : callable, optional
+        Called with 1 each time a run finishes (e.g.
+        ``mtbsim.app.progress.BatchProgress.update``).
 
     Returns
     -------
@@ -193,11 +235,21 @@ def simulate_many(scenarios, workers: int | None = None, keep_series: bool = Tru
     """
     scenarios = [s if isinstance(s, Scenario) else load_scenario(s) for s in scenarios]
     workers = workers or len(os.sched_getaffinity(0))
+    fn = simulate if keep_series else _metrics_only
     if workers == 1 or len(scenarios) == 1:
-        fn = simulate if keep_series else _metrics_only
-        return [fn(s) for s in scenarios]
+        results = []
+        for s in scenarios:
+            results.append(fn(s))
+            if progress is not None:
+                progress(1)
+        return results
     # load the compiled kernels once here: the forked workers inherit them
     for mode in {s.mode: s for s in scenarios}.values():
         _metrics_only(_first_steps(mode))
     with ProcessPoolExecutor(max_workers=min(workers, len(scenarios))) as pool:
-        return list(pool.map(simulate if keep_series else _metrics_only, scenarios))
+        futures = [pool.submit(fn, s) for s in scenarios]
+        for future in as_completed(futures):
+            future.result()  # a failed run raises here, as soon as it fails
+            if progress is not None:
+                progress(1)
+        return [f.result() for f in futures]

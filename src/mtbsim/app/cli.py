@@ -1,4 +1,8 @@
-"""Command-line interface: a thin adapter (parse -> load -> simulate -> save)."""
+"""Command-line interface: a thin adapter (parse -> load -> simulate -> save).
+
+Nothing heavy is imported at module level, so that ``--help`` answers at once: each
+command imports what it needs when it runs.
+"""
 
 import argparse
 import contextlib
@@ -11,25 +15,93 @@ import sys
 from pathlib import Path
 
 from mtbsim import __version__
-from mtbsim.app.config import ConfigError, load_scenario, parse_assignment, preset_names
-from mtbsim.app.result import OutputError, check_target, lock, remove_scratch, staged
-from mtbsim.model.scenario import NAME_LENGTH
-from mtbsim.simulate.runs import SimulationError
 
 MAIN_JOB = ("paper-i", "paper-ii", "msr1-bulk", "msr1-wall", "msr1-uturn")
 """Scenarios run by ``make run``."""
 
+DESCRIPTION = """\
+Simulate a magnetotactic bacterium steered by a magnet on a PPR robot arm
+(Tabak 2020), and look at the results: figures, exports, animations, reports."""
+
+EXAMPLES = """\
+examples:
+  mtbsim presets                              list the shipped scenarios
+  mtbsim keys swimmer                         every key of [swimmer], its unit and default
+  mtbsim run paper-i                          results/paper-i/ (result.nc, metrics, figures)
+  mtbsim run msr1-wall --duration "2 s" --set swimmer.tail_rate="130 Hz"
+  mtbsim plot results/paper-i --format pdf    redraw the figures of a saved result
+  mtbsim export results/paper-i --to mat      results/paper-i/result.mat for MATLAB
+  mtbsim animate results/paper-i              results/paper-i/animation.mp4
+  mtbsim report results/paper-i               results/paper-i/report.html
+
+Run `mtbsim COMMAND --help` for the options of a command."""
+
+
+def _jobs(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a whole number: {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be at least 1, got {value}")
+    return value
+
+
+def _positive(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not value > 0:
+        raise argparse.ArgumentTypeError(f"must be positive, got {text}")
+    return value
+
+
+def _window(text: str) -> tuple[float, float]:
+    try:
+        t0, t1 = (float(x) for x in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected T0,T1 in seconds, got {text!r}") from None
+    if not 0 <= t0 < t1:
+        raise argparse.ArgumentTypeError(f"expected 0 <= T0 < T1, got {text!r}")
+    return t0, t1
+
+
+def _add(sub, name: str, summary: str, description: str, examples: str = ""):
+    epilog = f"examples:\n{examples}" if examples else None
+    return sub.add_parser(name, help=summary, description=description, epilog=epilog,
+                          formatter_class=argparse.RawDescriptionHelpFormatter)
+
+
+def _scenario_options(p, duration: bool = True) -> None:
+    if duration:
+        p.add_argument("--duration", metavar="TIME",
+                       help='simulated time: seconds or a quantity such as "2 s" or '
+                            '"500 ms" (sets simulation.duration)')
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help='override a scenario key (repeatable), e.g. --set '
+                        'swimmer.tail_rate="130 Hz"; see `mtbsim keys`')
+
 
 def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="mtbsim", description=__doc__)
+    p = argparse.ArgumentParser(prog="mtbsim", description=DESCRIPTION, epilog=EXAMPLES,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--version", action="version", version=f"mtbsim {__version__}")
-    sub = p.add_subparsers(dest="command", required=True)
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    cores = len(os.sched_getaffinity(0))
 
-    run = sub.add_parser("run", help="run one or more scenarios and save their results")
+    run = _add(sub, "run", "run one or more scenarios and save their results",
+               "Run scenarios and save each under OUT/<scenario name>/: result.nc (time "
+               "series with units),\nmetrics.json, scenario.toml (resolved, in SI) and "
+               "the figures. A run longer than ~2 s\nshows a progress bar on stderr.",
+               "  mtbsim run paper-i\n  mtbsim run paper-i paper-ii --jobs 2\n"
+               '  mtbsim run my.toml --duration "2 s" --set fluid.viscosity="1 cP" '
+               "--out runs")
     run.add_argument("scenarios", nargs="+", metavar="SCENARIO",
-                     help="preset name or TOML file")
+                     help="preset name (see `mtbsim presets`) or TOML file")
     run.add_argument("--out", default="results", type=Path,
-                     help="output folder; each result goes to OUT/<scenario name>")
+                     help="output folder; each result goes to OUT/<scenario name> "
+                          "(default: results)")
     run.add_argument("--name", help="name of the run and its result folder (one scenario; "
                      "default: the scenario's name, with the --set overrides appended)")
     run.add_argument("--force", action="store_true",
@@ -37,32 +109,115 @@ def _parser() -> argparse.ArgumentParser:
                      "files)")
     run.add_argument("--allow-large", action="store_true",
                      help="run even if the time series may not fit the free disk space")
-    run.add_argument("--duration", type=float, help="simulated time, s")
-    run.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                     help="override a scenario key, e.g. --set simulation.dt=1e-4")
+    _scenario_options(run)
     run.add_argument("--no-figures", action="store_true", help="skip the figures")
-    run.add_argument("--jobs", type=int, default=len(os.sched_getaffinity(0)),
-                     help="scenarios run in parallel (default: every core)")
+    run.add_argument("--jobs", type=_jobs, default=cores, metavar="N",
+                     help=f"scenarios run in parallel, at least 1 (default: every core, "
+                          f"{cores})")
+    run.add_argument("--quiet", action="store_true",
+                     help="no progress bar and no compilation notice")
 
-    val = sub.add_parser("validate", help="check a scenario and print it resolved")
-    val.add_argument("scenario", metavar="SCENARIO")
-    val.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
+    val = _add(sub, "validate", "check a scenario and print it resolved (SI units)",
+               "Load a scenario with its overrides, validate it and print it as TOML with "
+               "every value\nin SI units (loadable again).",
+               "  mtbsim validate msr1-uturn\n"
+               "  mtbsim validate paper-i --set control.gains.K_p31=10")
+    val.add_argument("scenario", metavar="SCENARIO", help="preset name or TOML file")
+    _scenario_options(val, duration=False)
 
-    sw = sub.add_parser("sweep", help="run a scenario once per value of one key")
-    sw.add_argument("scenario", metavar="SCENARIO")
+    sw = _add(sub, "sweep", "run a scenario once per value of one key",
+              "Run a scenario once per value of one dotted key on every core and write "
+              "one CSV row of\nmetrics per value.",
+              '  mtbsim sweep paper-i arm.limits.lead_angle 0 \'"5 deg"\' \'"10 deg"\' '
+              "--duration 1")
+    sw.add_argument("scenario", metavar="SCENARIO", help="preset name or TOML file")
     sw.add_argument("key", metavar="KEY", help="dotted key, e.g. arm.limits.lead_angle")
-    sw.add_argument("values", nargs="+", metavar="VALUE", help="values (TOML syntax)")
-    sw.add_argument("--out", default="results/sweep.csv", type=Path, help="CSV file")
-    sw.add_argument("--duration", type=float, help="simulated time, s")
-    sw.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
-    sw.add_argument("--jobs", type=int, default=len(os.sched_getaffinity(0)))
+    sw.add_argument("values", nargs="+", metavar="VALUE",
+                    help='values in TOML syntax (a quantity in quotes: \'"5 deg"\')')
+    sw.add_argument("--out", default="results/sweep.csv", type=Path,
+                    help="CSV file (default: results/sweep.csv)")
+    _scenario_options(sw)
+    sw.add_argument("--jobs", type=_jobs, default=cores, metavar="N",
+                    help=f"runs in parallel, at least 1 (default: every core, {cores})")
+    sw.add_argument("--quiet", action="store_true",
+                    help="no progress bar and no compilation notice")
 
-    sub.add_parser("presets", help="list the shipped scenario presets")
-    bench = sub.add_parser("bench", help="print the benchmark table")
+    _add(sub, "presets", "list the shipped scenarios with their descriptions",
+         "List the scenario presets shipped with mtbsim, each with the first sentence of "
+         "its\ndescription.")
+
+    keys = _add(sub, "keys", "list every scenario key: type, unit, default, source",
+                "List the keys of a scenario file: type, SI unit, default (with its "
+                "source) and allowed\nvalues. docs/scenario.md holds the same reference.",
+                "  mtbsim keys\n  mtbsim keys swimmer\n  mtbsim keys arm.motor")
+    keys.add_argument("section", nargs="?", metavar="SECTION",
+                      help="only this table and the tables under it, e.g. swimmer, "
+                           "control.reference")
+
+    plot = _add(sub, "plot", "redraw every figure of a saved result",
+                "Redraw the figures of a saved result folder without simulating (the "
+                "same code draws\na run's own figures).",
+                "  mtbsim plot results/paper-i\n"
+                "  mtbsim plot results/paper-i --format pdf --out paper-figures\n"
+                "  mtbsim plot results/paper-i --inset 2.0,2.1 --dpi 200")
+    plot.add_argument("directory", type=Path, metavar="DIR", help="a result folder")
+    plot.add_argument("--format", choices=("png", "pdf", "svg"), default="png",
+                      help="file format (default: png)")
+    plot.add_argument("--dpi", type=_positive, default=100, metavar="N",
+                      help="resolution of raster figures, dots per inch (default: 100)")
+    plot.add_argument("--out", type=Path, metavar="FOLDER",
+                      help="where to write the figures (default: DIR)")
+    plot.add_argument("--inset", type=_window, metavar="T0,T1",
+                      help="time window of the zoomed insets, s (default: 0.1 s around "
+                           "the largest heading error)")
+
+    exp = _add(sub, "export", "write the time series as CSV, MATLAB .mat or Parquet",
+               "Write the time series of a saved result with their units: csv (one column "
+               "per component,\nthe unit in the header), mat (MATLAB: one variable per "
+               "series and a struct `units`) or\nparquet (units in the column metadata).",
+               "  mtbsim export results/paper-i --to mat\n"
+               "  mtbsim export results/paper-i --to csv --out paper-i.csv")
+    exp.add_argument("directory", type=Path, metavar="DIR", help="a result folder")
+    exp.add_argument("--to", required=True, choices=("csv", "mat", "parquet"),
+                     help="file format")
+    exp.add_argument("--out", type=Path, metavar="FILE",
+                     help="output file (default: DIR/result.<format>)")
+    exp.add_argument("--force", action="store_true", help="overwrite an existing file")
+
+    ani = _add(sub, "animate", "render a top-view animation of a saved result",
+               "Render the top view of a saved run: the cell (drawn to scale in a "
+               "magnified inset), its\ntrajectory, the magnet's footprint and yaw, the "
+               "field direction at the cell and the time.\nmp4 needs imageio-ffmpeg, gif "
+               "Pillow (both installed with mtbsim).",
+               "  mtbsim animate results/paper-i\n"
+               "  mtbsim animate results/msr1-uturn --out uturn.gif --speed 2")
+    ani.add_argument("directory", type=Path, metavar="DIR", help="a result folder")
+    ani.add_argument("--out", type=Path, metavar="FILE",
+                     help="FILE.mp4 or FILE.gif (default: DIR/animation.mp4)")
+    ani.add_argument("--speed", type=_positive, default=1.0, metavar="X",
+                     help="simulated seconds per second of video (default: 1)")
+    ani.add_argument("--fps", type=_jobs, default=25, metavar="N",
+                     help="frames per second of video (default: 25)")
+    ani.add_argument("--force", action="store_true", help="overwrite an existing file")
+
+    rep = _add(sub, "report", "write a one-page HTML report of a saved result",
+               "Write a self-contained HTML page (figures embedded, no server needed): "
+               "the scenario,\nits metrics, the energy balance, the figures and the "
+               "provenance of the result.",
+               "  mtbsim report results/paper-i")
+    rep.add_argument("directory", type=Path, metavar="DIR", help="a result folder")
+    rep.add_argument("--out", type=Path, metavar="FILE",
+                     help="output file (default: DIR/report.html)")
+    rep.add_argument("--force", action="store_true", help="overwrite an existing file")
+
+    bench = _add(sub, "bench", "print the benchmark table",
+                 "Measure speed, memory and start-up (the table of docs/performance.md).")
     bench.add_argument("--quick", action="store_true",
                        help="skip the batch, memory and start-up measurements")
-    main_job = sub.add_parser("run-main", help="the main job of `make run`")
-    main_job.add_argument("--out", default="results", type=Path)
+    main_job = _add(sub, "run-main", "the main job of `make run`",
+                    f"Run {', '.join(MAIN_JOB)} with their figures.")
+    main_job.add_argument("--out", default="results", type=Path,
+                          help="output folder (default: results)")
     return p
 
 
@@ -74,6 +229,8 @@ def variant_name(base: str, assignments: list[str]) -> str:
     ``arm.magnet_height=0.1`` gives ``paper-i__arm.magnet_height_0.1``. A name longer
     than the limit becomes ``base__`` and 12 hex digits of a hash of the overrides.
     """
+    from mtbsim.model.scenario import NAME_LENGTH
+
     parts = [base]
     for text in assignments:
         key, raw = (s.strip() for s in text.split("=", 1))
@@ -85,10 +242,12 @@ def variant_name(base: str, assignments: list[str]) -> str:
     return name
 
 
-def _load(source: str, assignments: list[str], duration: float | None,
+def _load(source: str, assignments: list[str], duration: str | None,
           name: str | None = None):
     """Load a scenario with the CLI's overrides; ``--set`` overrides without a name
     (``--name`` or ``--set name=...``) give the run a :func:`variant_name`."""
+    from mtbsim.app.config import load_scenario, parse_assignment
+
     overrides = dict(parse_assignment(a) for a in assignments)
     if duration is not None:
         overrides["simulation.duration"] = duration
@@ -103,6 +262,8 @@ def _load(source: str, assignments: list[str], duration: float | None,
 
 def _targets(sources: list[str], scenarios, out: Path) -> list[Path]:
     """Result folder of each run; refuses two runs that would write the same one."""
+    from mtbsim.app.config import ConfigError
+
     seen: dict[str, int] = {}
     for i, scenario in enumerate(scenarios):
         target = os.path.abspath(out / scenario.name)
@@ -127,6 +288,7 @@ def _check_disk(scenarios, out: Path) -> None:
     """Refuse runs whose series cannot fit the free space of ``out``'s file system
     (``out`` exists)."""
     from mtbsim.app.api import output_bytes
+    from mtbsim.app.config import ConfigError
 
     need = sum(output_bytes(s) for s in scenarios)
     free = shutil.disk_usage(out).free
@@ -165,13 +327,17 @@ def _announce_long_runs(scenarios) -> None:
                   f"{_duration_text(wall)} on this machine", file=sys.stderr, flush=True)
 
 
-def _run_one(scenario, target: Path, figures: bool, force: bool) -> str:
+def _run_one(scenario, target: Path, figures: bool, force: bool, quiet: bool = True) -> str:
     """Simulate one scenario, streaming its series into a scratch folder that becomes
     its result folder ``target`` at the end (the caller holds the lock)."""
     from mtbsim.app.api import simulate
+    from mtbsim.app.progress import RunProgress
+    from mtbsim.app.result import staged
 
+    bar = RunProgress(scenario.name, scenario.simulation.duration, quiet=quiet)
     with staged(target, force) as folder:
-        result = simulate(scenario, stream_to=folder / "result.nc")
+        result = simulate(scenario, stream_to=folder / "result.nc", progress=bar.update)
+        bar.close()
         result.write_files(folder, figures)
         result.close()
     return (f"{scenario.name}: {result.metrics['simulated_time_s']:.3g} s simulated in "
@@ -184,16 +350,29 @@ def _worker_signals() -> None:
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
 
 
-RUN_ERRORS = (ConfigError, OutputError, SimulationError, OSError)
+def run_errors() -> tuple[type[Exception], ...]:
+    """The errors that end a run with one line (imported only when one happened):
+    bad input, an output that cannot be written, a run that failed, a user
+    controller's bad command, a file-system error."""
+    from mtbsim.app.config import ConfigError
+    from mtbsim.app.result import OutputError
+    from mtbsim.control.commands import CommandError
+    from mtbsim.simulate.runs import SimulationError
+
+    return ConfigError, OutputError, SimulationError, CommandError, OSError
 
 
-def _execute(scenarios, targets, figures: bool, force: bool, jobs: int) -> list[str]:
+def _execute(scenarios, targets, figures: bool, force: bool, jobs: int,
+             quiet: bool) -> list[str]:
     """Run every scenario, printing one line per finished run; returns the errors of
     the runs that failed (the others still finish and are saved)."""
+    from mtbsim.app.progress import BatchProgress
+
     errors = []
     if jobs > 1 and len(scenarios) > 1:
         import multiprocessing
 
+        batch = BatchProgress(len(scenarios), quiet=quiet)
         # fork: the workers inherit the loaded kernels; terminate() stops them at once
         with multiprocessing.get_context("fork").Pool(
                 min(jobs, len(scenarios)), initializer=_worker_signals) as pool:
@@ -201,22 +380,31 @@ def _execute(scenarios, targets, figures: bool, force: bool, jobs: int) -> list[
                        for s, t in zip(scenarios, targets, strict=True)]
             for scenario, job in zip(scenarios, pending, strict=True):
                 try:
-                    print(job.get(), flush=True)
-                except RUN_ERRORS as exc:
+                    line = job.get()
+                except run_errors() as exc:
                     errors.append(f"{scenario.name}: {_message(exc)}")
+                else:
+                    print(line, flush=True)
+                batch.update()
+        batch.close()
     else:
         for scenario, target in zip(scenarios, targets, strict=True):
             try:
-                print(_run_one(scenario, target, figures, force), flush=True)
-            except RUN_ERRORS as exc:
+                print(_run_one(scenario, target, figures, force, quiet), flush=True)
+            except run_errors() as exc:
                 errors.append(f"{scenario.name}: {_message(exc)}")
     return errors
 
 
 def _run(sources, out: Path, assignments, duration, figures: bool, jobs: int, *,
-         name: str | None = None, force: bool = False, allow_large: bool = False) -> None:
+         name: str | None = None, force: bool = False, allow_large: bool = False,
+         quiet: bool = False) -> None:
     """Check everything that can be checked, then run: scenarios, names, free disk
     space, result folders and their locks, before any run starts."""
+    from mtbsim.app.config import ConfigError
+    from mtbsim.app.progress import cold_cache_notice
+    from mtbsim.app.result import check_target, lock, remove_scratch
+
     if name is not None and len(sources) > 1:
         raise ConfigError(f"name: --name names one run, but {len(sources)} scenarios "
                           "were given")
@@ -229,9 +417,12 @@ def _run(sources, out: Path, assignments, duration, figures: bool, jobs: int, *,
             check_target(target, force)
         if not allow_large:
             _check_disk(scenarios, out)
+        notice = None if quiet else cold_cache_notice(s.mode for s in scenarios)
+        if notice:
+            print(notice, file=sys.stderr, flush=True)
         try:
             _announce_long_runs(scenarios)
-            errors = _execute(scenarios, targets, figures, force, jobs)
+            errors = _execute(scenarios, targets, figures, force, jobs, quiet)
         finally:  # after an interruption: what killed workers left behind
             for target in targets:
                 remove_scratch(target)
@@ -268,6 +459,8 @@ def _check_csv_target(path: Path) -> None:
     """Refuse a sweep's CSV path that cannot be written, before any run."""
     import tempfile
 
+    from mtbsim.app.result import OutputError
+
     if path.is_dir():
         raise OutputError(f"{path}: is a folder; --out names the CSV file")
     parent = path.parent
@@ -283,25 +476,39 @@ def _check_csv_target(path: Path) -> None:
 
 def _command(args) -> int:
     if args.command == "presets":
-        for name in preset_names():
-            print(name)
+        _presets()
+    elif args.command == "keys":
+        _keys(args.section)
     elif args.command == "validate":
         from mtbsim.app.config import scenario_to_toml
 
         print(scenario_to_toml(_load(args.scenario, args.set, None)), end="")
     elif args.command == "run":
         _run(args.scenarios, args.out, args.set, args.duration, not args.no_figures,
-             args.jobs, name=args.name, force=args.force, allow_large=args.allow_large)
+             args.jobs, name=args.name, force=args.force, allow_large=args.allow_large,
+             quiet=args.quiet)
     elif args.command == "sweep":
-        from mtbsim.app.study import sweep, write_csv
-
         _check_csv_target(args.out)
-        overrides = dict(parse_assignment(a) for a in args.set)
-        if args.duration is not None:
-            overrides["simulation.duration"] = args.duration
-        values = [parse_assignment(f"v={v}")[1] for v in args.values]
-        rows = sweep(args.scenario, args.key, values, workers=args.jobs, **overrides)
-        print(f"{len(rows)} runs -> {write_csv(rows, args.out)}")
+        _sweep(args)
+    elif args.command == "plot":
+        from mtbsim.app.plots import plot_saved
+
+        files = plot_saved(args.directory, args.out, fmt=args.format, dpi=args.dpi,
+                           inset=args.inset)
+        print(f"{len(files)} figures -> {files[0].parent if files else args.directory}")
+    elif args.command == "export":
+        from mtbsim.app.export import export
+
+        print(export(args.directory, args.to, args.out, force=args.force))
+    elif args.command == "animate":
+        from mtbsim.app.animate import animate
+
+        print(animate(args.directory, args.out, speed=args.speed, fps=args.fps,
+                      force=args.force))
+    elif args.command == "report":
+        from mtbsim.app.report import write_report
+
+        print(write_report(args.directory, args.out, force=args.force))
     elif args.command == "bench":
         from mtbsim.app.bench import main as bench_main
 
@@ -309,6 +516,45 @@ def _command(args) -> int:
     elif args.command == "run-main":
         _run(MAIN_JOB, args.out, [], None, True, len(os.sched_getaffinity(0)), force=True)
     return 0
+
+
+def _presets() -> None:
+    from mtbsim.app.config import preset_descriptions
+
+    rows = preset_descriptions()
+    width = max(len(name) for name in rows)
+    for name, text in rows.items():
+        print(f"{name:<{width}}  {text}")
+
+
+def _keys(section: str | None) -> None:
+    from mtbsim.app.config import ConfigError
+    from mtbsim.app.keys import as_text, select
+
+    try:
+        print(as_text(select(section)), end="")
+    except ValueError as exc:
+        raise ConfigError(str(exc)) from None
+
+
+def _sweep(args) -> None:
+    from mtbsim.app.config import parse_assignment
+    from mtbsim.app.progress import BatchProgress, cold_cache_notice
+    from mtbsim.app.study import sweep, write_csv
+
+    overrides = dict(parse_assignment(a) for a in args.set)
+    if args.duration is not None:
+        overrides["simulation.duration"] = args.duration
+    values = [parse_assignment(f"v={v}")[1] for v in args.values]
+    notice = None if args.quiet else cold_cache_notice(
+        [_load(args.scenario, args.set, args.duration).mode])
+    if notice:
+        print(notice, file=sys.stderr, flush=True)
+    batch = BatchProgress(len(values), quiet=args.quiet)
+    rows = sweep(args.scenario, args.key, values, workers=args.jobs,
+                 progress=batch.update, **overrides)
+    batch.close()
+    print(f"{len(rows)} runs -> {write_csv(rows, args.out)}")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -322,7 +568,7 @@ def main(argv: list[str] | None = None) -> int:
     previous = {sig: signal.signal(sig, _on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
     try:
         return _command(args)
-    except (ConfigError, OutputError, SimulationError, OSError) as exc:
+    except run_errors() as exc:
         print(f"mtbsim: error: {_message(exc)}", file=sys.stderr)
     except _RunsFailed as exc:
         for line in exc.args[0]:

@@ -33,6 +33,18 @@ def preset_names() -> list[str]:
     return sorted(f.name.removesuffix(".toml") for f in files if f.name.endswith(".toml"))
 
 
+def preset_descriptions() -> dict[str, str]:
+    """Each preset's name -> the first sentence of its ``description``."""
+    out = {}
+    for name in preset_names():
+        text = resources.files("mtbsim").joinpath("scenarios", f"{name}.toml")
+        description = " ".join(tomllib.loads(text.read_text(encoding="utf-8"))
+                               .get("description", "").split())
+        first = description.split(". ")[0].rstrip(".")
+        out[name] = first + "." if first else ""
+    return out
+
+
 def _read_toml(name_or_path: str | Path) -> dict:
     path = Path(name_or_path)
     if str(name_or_path) in preset_names():
@@ -150,20 +162,33 @@ def _resolve(loc) -> tuple[list[str], type[BaseModel] | None]:
 
 
 def _message(exc: ValidationError) -> str:
-    err = exc.errors()[0]
+    """One line for a validation error: an unknown key with the valid keys of its table
+    (and a close match), else every missing key at once, else the first error."""
+    from mtbsim.app.keys import suggest
+
+    errors = exc.errors()
+    unknown = [e for e in errors if e["type"] == "extra_forbidden"]
+    missing = [e for e in errors if e["type"] == "missing"]
+    if unknown:
+        err = unknown[0]
+        shown = _resolve(err["loc"])[0]
+        parent = _resolve(err["loc"][:-1])[1]
+        valid = list(parent.model_fields) if parent is not None else []
+        kind = parent.model_fields.get("kind") if parent is not None else None
+        of_kind = (f" for kind {typing.get_args(kind.annotation)[0]!r}"
+                   if kind is not None else "")
+        close = suggest(shown[-1], valid).strip()
+        return (f"{'.'.join(shown)}: unknown key{of_kind}{'; ' + close if close else ''}"
+                f" (valid: {', '.join(valid)})")
+    if missing:
+        keys = [".".join(_resolve(e["loc"])[0]) for e in missing]
+        if len(keys) == 1:
+            return f"{keys[0]}: missing required key"
+        return f"missing required keys: {', '.join(keys)}"
+    err = errors[0]
     shown, model = _resolve(err["loc"])
     msg = err["msg"].removeprefix("Value error, ")
-    if err["type"] == "extra_forbidden":
-        parent = _resolve(err["loc"][:-1])[1]
-        msg = "unknown key"
-        if parent is not None:
-            kind = parent.model_fields.get("kind")
-            of_kind = (f" for kind {typing.get_args(kind.annotation)[0]!r}"
-                       if kind is not None else "")
-            msg += f"{of_kind} (valid: {', '.join(parent.model_fields)})"
-    elif err["type"] == "missing":
-        msg = "missing required key"
-    elif err["type"] == "union_tag_invalid":
+    if err["type"] == "union_tag_invalid":
         shown.append("kind")
         msg = f"unknown kind {err['ctx']['tag']!r} (valid: {err['ctx']['expected_tags']})"
     else:

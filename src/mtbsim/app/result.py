@@ -312,7 +312,7 @@ class Result:
                                                 + "\n")
         (folder / "scenario.toml").write_text(scenario_to_toml(self.scenario))
         if figures:
-            save_figures(self.series(), folder)
+            save_figures(self.series(), folder, scenario=self.scenario)
 
     def save(self, directory: str | Path, figures: bool = True,
              overwrite: bool = False) -> Path:

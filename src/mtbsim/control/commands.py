@@ -25,6 +25,10 @@ COMMAND_LEVELS = {"drive": CTRL_DRIVE, "magnet": CTRL_MAGNET}
 """Scenario name of each external command level."""
 
 
+class CommandError(ValueError):
+    """A command of the wrong shape or with a non-finite value."""
+
+
 def command_shape_error(command) -> str | None:
     """Why ``command`` is not a finite 3-vector, or None when it is."""
     arr = np.asarray(command, dtype=float) if _numeric(command) else None

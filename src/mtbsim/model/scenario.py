@@ -112,6 +112,7 @@ class Scenario(Record):
     name: Annotated[str, AfterValidator(_folder_name)] = "custom"
     """Name of the run; also the name of its result folder (``OUT/<name>``)."""
     description: str = ""
+    """What the scenario shows, in a sentence or two (``mtbsim presets`` prints it)."""
     mode: Literal["swimmer", "closed-loop"] = "swimmer"
     """swimmer: the swimmer alone in ``field``; closed-loop: the magnet on the arm,
     driven by the controllers (``arm``, ``control``)."""

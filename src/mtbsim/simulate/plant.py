@@ -19,17 +19,13 @@ from typing import NamedTuple
 
 import numpy as np
 
-from mtbsim.control.commands import CTRL_DRIVE, command_shape_error
+from mtbsim.control.commands import CTRL_DRIVE, CommandError, command_shape_error
 from mtbsim.control.reference import reference_eval
 from mtbsim.model.scenario import Scenario
 from mtbsim.physics.dh import ppr_ik_apply
 from mtbsim.simulate import closed_loop, closed_loop_sim
 from mtbsim.simulate.orientation import quaternion_from_ypr
 from mtbsim.simulate.runs import CLOSED_LOOP_SERIES, make_buffers
-
-
-class CommandError(ValueError):
-    """A command of the wrong shape or with a non-finite value."""
 
 
 class PlantState(NamedTuple):
