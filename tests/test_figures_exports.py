@@ -10,7 +10,8 @@ import pytest
 from mtbsim.app import plots
 from mtbsim.app.cli import main
 
-FIGURES_CLOSED_LOOP = {"trajectory.png", "tracking_xy.png", "heading.png", "errors.png"}
+FIGURES_CLOSED_LOOP = {"trajectory.png", "tracking_xy.png", "heading.png", "errors.png",
+                       "wall_gap.png"}
 
 
 @pytest.fixture(scope="module")
@@ -126,8 +127,10 @@ def test_export_mat_loads_back_with_shapes_and_units(saved):
     assert mat["motor_current"].shape == (n, 3)
     units = mat["units"][0, 0]
     assert units["swimmer_position"][0] == "m" and units["time"][0] == "s"
-    assert units["joint_position"][0] == "m, m, rad"
-    assert mat["components"][0, 0]["joint_position"][0] == "d1,d2,theta3"
+    # the joints' series have one unit per joint, so one variable per joint (CF)
+    assert units["joint_position_d2"][0] == "m" and units["joint_position_theta3"][0] == "rad"
+    assert mat["joint_position_theta3"].shape == (n, 1)
+    assert mat["components"][0, 0]["motor_current"][0] == "d1,d2,theta3"
     assert "paper-i" in mat["scenario_toml"][0]
 
 

@@ -33,8 +33,9 @@ def _series(dataset) -> list[tuple[str, np.ndarray, str, str, list[str]]]:
     for name in names:
         var = dataset[name]
         labels = [str(x) for x in dataset[var.dims[1]].values] if var.ndim == 2 else []
-        out.append((name, var.values, str(var.attrs.get("units", "")),
-                    str(var.attrs.get("long_name", "")), labels))
+        # CF's time unit "s since <nominal epoch>" is elapsed seconds here: "s"
+        units = str(var.attrs.get("units", "")).split(" since ")[0]
+        out.append((name, var.values, units, str(var.attrs.get("long_name", "")), labels))
     return out
 
 
