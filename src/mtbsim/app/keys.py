@@ -17,7 +17,7 @@ import typing
 from functools import cache
 from typing import Literal, NamedTuple
 
-from pydantic import BaseModel
+from pydantic import BaseModel, Discriminator
 from pydantic.fields import FieldInfo
 from pydantic_core import PydanticUndefined
 
@@ -51,11 +51,26 @@ def _is_record(tp) -> bool:
     return isinstance(tp, type) and issubclass(tp, BaseModel)
 
 
+def _bare(annotation):
+    """``X`` of ``Annotated[X, ...]`` (tagged members of a union), else the annotation."""
+    if typing.get_origin(annotation) is typing.Annotated:
+        return typing.get_args(annotation)[0]
+    return annotation
+
+
 def _members(annotation) -> list:
     """The non-None members of a union annotation (or the annotation itself)."""
+    annotation = _bare(annotation)
     if typing.get_origin(annotation) in (typing.Union, types.UnionType):
-        return [a for a in typing.get_args(annotation) if a is not type(None)]
+        return [_bare(a) for a in typing.get_args(annotation) if a is not type(None)]
     return [annotation]
+
+
+def _tagged(field) -> bool:
+    """Whether a field holds a union told apart by ``kind`` (a discriminator given as a
+    field name or as a function)."""
+    return bool(field.discriminator) or any(isinstance(m, Discriminator)
+                                            for m in field.metadata)
 
 
 def _tag(record) -> str:
@@ -68,7 +83,7 @@ def _child(model, name: str, tag: str | None = None):
     if field is None:
         return None
     records = [m for m in _members(field.annotation) if _is_record(m)]
-    if field.discriminator and tag is not None:
+    if _tagged(field) and tag is not None:
         records = [m for m in records if _tag(m) == tag]
     return records[0] if len(records) == 1 else None
 
@@ -88,7 +103,7 @@ def record_at(loc) -> tuple[list[str], type | None, bool]:
         path.append(part)
         holder = model
         field = model.model_fields.get(part) if model is not None else None
-        if field is not None and field.discriminator and i + 1 < len(parts):
+        if field is not None and _tagged(field) and i + 1 < len(parts):
             model = _child(model, part, parts[i + 1])
             i += 2
             continue
@@ -214,7 +229,7 @@ def _walk(record, section: str, variant: str, out: list) -> None:
     for name, info in record.model_fields.items():
         members = [m for m in _members(info.annotation) if _is_record(m)]
         path = f"{section}.{name}" if section else name
-        if members and info.discriminator:
+        if members and _tagged(info):
             for member in members:
                 children.append((member, path, f'kind = "{_tag(member)}"'))
             continue

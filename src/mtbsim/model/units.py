@@ -37,6 +37,7 @@ class Dimension(NamedTuple):
 
 
 DIMENSIONS = {
+    "dimensionless": Dimension("dimensionless", "1", "a pure number"),
     "length": Dimension("m", "m", "a length"),
     "time": Dimension("s", "s", "a time"),
     "frequency": Dimension("Hz", "Hz", "a frequency"),
