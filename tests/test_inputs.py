@@ -202,6 +202,8 @@ def test_changing_the_species_of_a_resolved_file_is_refused(tmp_path):
          "simulation.output_interval"),
         ("msr1-wall", {"simulation.output_interval": 1.1e-3}, "simulation.output_interval"),
         ("msr1-wall", {"simulation.dt": 2e-3}, "simulation.dt"),
+        # the step must resolve the flagellum's rotation (0.2 rad per step by default)
+        ("msr1-wall", {"swimmer.tail_rate": 2500.0}, "simulation.dt"),
     ],
 )
 def test_a_duration_off_the_time_grid_is_refused(name, overrides, key):

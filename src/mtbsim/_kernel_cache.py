@@ -10,7 +10,6 @@ serve code older than the sources.
 import hashlib
 import os
 import sys
-import tempfile
 from pathlib import Path
 
 KERNEL_PACKAGES = ("physics", "control", "model", "simulate")
@@ -52,6 +51,8 @@ def use_kernel_cache(version: str) -> None:
     try:
         path.mkdir(parents=True, exist_ok=True)
     except OSError:
+        import tempfile
+
         path = Path(tempfile.gettempdir()) / f"mtbsim-{os.getuid()}" / path.name
         path.mkdir(parents=True, exist_ok=True)
     os.environ["NUMBA_CACHE_DIR"] = str(path)

@@ -69,6 +69,12 @@ class Simulation(Record):
         return self
 
 
+MAX_TAIL_TURN = 0.5
+"""Largest turn of the flagellum per swimmer step, rad (~13 steps per revolution; the
+defaults give 0.2 rad). Estimate: RK4 integrates the tail's periodic forcing
+accurately well below one radian per step (convergence test in test_swimmer.py)."""
+
+
 def _whole(x: float, unit: float) -> bool:
     """Whether ``x`` is a whole multiple (>= 1) of ``unit``, to rounding error."""
     ratio = x / unit
@@ -121,6 +127,12 @@ class Scenario(Record):
                 raise ValueError(f"simulation.dt: {self.simulation.dt:g} s is not a whole "
                                  "multiple of control.sample_time = "
                                  f"{self.control.sample_time:g} s")
+        turn = self.swimmer.tail_rate * self.simulation.dt
+        if turn > MAX_TAIL_TURN:
+            raise ValueError(
+                f"simulation.dt: the flagellum turns {turn:.3g} rad per step "
+                f"(swimmer.tail_rate x dt); at most {MAX_TAIL_TURN} rad resolves its "
+                "rotation: reduce dt")
         self._check_geometry()
         return self
 
