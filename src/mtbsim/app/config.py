@@ -157,6 +157,9 @@ def _message(exc: ValidationError) -> str:
             msg += f"{of_kind} (valid: {', '.join(parent.model_fields)})"
     elif err["type"] == "missing":
         msg = "missing required key"
+    elif err["type"] == "union_tag_not_found":
+        shown.append("kind")
+        msg = "missing required key"
     elif err["type"] == "union_tag_invalid":
         shown.append("kind")
         msg = f"unknown kind {err['ctx']['tag']!r} (valid: {err['ctx']['expected_tags']})"

@@ -189,9 +189,9 @@ class TableReference(Record):
     @model_validator(mode="after")
     def _check(self):
         if len(self.times) < 1 or len(self.times) != len(self.angles):
-            raise ValueError("times and angles must have the same, non-zero length")
+            raise ValueError("times: times and angles must have the same, non-zero length")
         if any(b <= a for a, b in zip(self.times, self.times[1:], strict=False)):
-            raise ValueError("times must be strictly increasing")
+            raise ValueError("times: must be strictly increasing")
         return self
 
 

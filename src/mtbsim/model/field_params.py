@@ -27,7 +27,7 @@ class Magnet(Record):
     @model_validator(mode="after")
     def _check(self):
         if sum(d * d for d in self.direction) == 0.0:
-            raise ValueError("direction must not be the zero vector")
+            raise ValueError("direction: must not be the zero vector")
         return self
 
     @property
@@ -68,11 +68,11 @@ class UniformField(Record):
     @model_validator(mode="after")
     def _check(self):
         if len(self.times) != len(self.vectors) or not self.times:
-            raise ValueError("times and vectors must have the same, non-zero length")
+            raise ValueError("times: times and vectors must have the same, non-zero length")
         if self.times[0] != 0.0:
-            raise ValueError("times must start at 0")
+            raise ValueError("times: must start at 0")
         if any(b <= a for a, b in zip(self.times, self.times[1:], strict=False)):
-            raise ValueError("times must be strictly increasing")
+            raise ValueError("times: must be strictly increasing")
         return self
 
 

@@ -58,11 +58,11 @@ class Swimmer(Record):
     @model_validator(mode="after")
     def _check(self):
         if self.head_semi_major < self.head_semi_minor:
-            raise ValueError("head_semi_major must be >= head_semi_minor (prolate head)")
+            raise ValueError("head_semi_major: must be >= head_semi_minor (prolate head)")
         if self.filament_radius >= self.helix_radius:
-            raise ValueError("filament_radius must be smaller than helix_radius")
+            raise ValueError("filament_radius: must be smaller than helix_radius")
         if not 4 <= self.tail_segments <= 2000:
-            raise ValueError("tail_segments must be between 4 and 2000")
+            raise ValueError("tail_segments: must be between 4 and 2000")
         return self
 
 
