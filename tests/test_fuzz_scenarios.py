@@ -37,6 +37,7 @@ def _vector(scale: float):
     return st.lists(st.one_of(st.floats(-scale, scale), WILD), min_size=3, max_size=3)
 
 
+MODE = {"mode": st.sampled_from(["swimmer", "closed-loop", "open-loop"])}
 SWIMMER = {
     "swimmer.tail_rate": _around(817.0),
     "swimmer.head_semi_minor": _around(0.31e-6, 1.5),
@@ -108,10 +109,11 @@ def _some_of(sections):
 
 
 SWIMMER_CASES = st.tuples(st.sampled_from(["msr1-wall", "msr1-bulk"]),
-                          _some_of([SWIMMER, FLUID, WALL, INITIAL, SIMULATION, FIELD]))
+                          _some_of([MODE, SWIMMER, FLUID, WALL, INITIAL, SIMULATION,
+                                    FIELD, {"arm.rotor_inertia": st.booleans()}]))
 CLOSED_LOOP_CASES = st.tuples(st.just("paper-i"),
-                              _some_of([SWIMMER, FLUID, WALL, INITIAL, SIMULATION, ARM,
-                                        CONTROL]))
+                              _some_of([MODE, SWIMMER, FLUID, WALL, INITIAL, SIMULATION,
+                                        ARM, CONTROL, FIELD]))
 BASE = {"simulation.duration": 0.003}
 
 

@@ -69,7 +69,7 @@ def test_every_float_of_every_record_must_be_finite(base, bad):
     name, overrides = BASES[base]
     tree = load_scenario(name, **copy.deepcopy(overrides)).model_dump(mode="json")
     leaves = list(_float_leaves(tree))
-    assert len(leaves) > 30
+    assert len(leaves) > 20
     for key, value in leaves:
         message = _refusal(name, **copy.deepcopy(overrides), **{key: _with_nan(value, bad)})
         assert message.startswith(key), (key, message)
@@ -166,6 +166,17 @@ def test_validate_prints_only_the_keys_of_the_reference_kind(capsys):
     assert "value = 0.5" in table
     for other in ("amplitude", "frequency", "rate", "times", "angles"):
         assert other not in table
+
+
+def test_arm_and_control_apply_only_in_closed_loop(capsys):
+    """The swimmer alone has no arm: its keys are errors, and validate leaves it out."""
+    message = _refusal("msr1-wall", **{"arm.magnet_height": "3 cm"})
+    assert message.startswith('arm: applies only with mode = "closed-loop"')
+    message = _refusal("paper-i", mode="swimmer")
+    assert message.startswith("control: applies only")
+    assert main(["validate", "msr1-wall"]) == 0
+    assert "[arm" not in capsys.readouterr().out
+    assert load_scenario("paper-i").arm.rotor_inertia is True
 
 
 def test_a_ramp_that_never_reaches_its_final_angle_is_refused():

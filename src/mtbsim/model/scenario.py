@@ -112,8 +112,24 @@ class Scenario(Record):
     initial: Initial = Initial()
     field: FieldSource = NoField()
     simulation: Simulation = Simulation()
-    arm: Arm = Arm()
+    arm: Arm | None = None
+    """The arm carrying the magnet; closed loop only (there its defaults apply)."""
     control: Control | None = None
+    """The controllers; closed loop only, required there."""
+
+    @model_validator(mode="before")
+    @classmethod
+    def _arm_in_closed_loop(cls, data):
+        """The arm's defaults in closed loop; no arm or controllers without it."""
+        if not isinstance(data, dict):
+            return data
+        if data.get("mode") == "closed-loop":
+            return data if "arm" in data else {**data, "arm": {}}
+        for key in ("arm", "control") if data.get("mode", "swimmer") == "swimmer" else ():
+            if data.get(key) is not None:
+                raise ValueError(f'{key}: applies only with mode = "closed-loop"; remove '
+                                 f"[{key}]")
+        return data
 
     @model_validator(mode="after")
     def _check(self):
@@ -155,8 +171,8 @@ class Scenario(Record):
                 raise ValueError(
                     f"arm.magnet_height: the magnet's lowest point is {clearance:.6g} m "
                     "above the swimmer's plane (magnet_height - arm.magnet.dimension[2]/2);"
-                    f" it must clear the cell ({reach:.3g} m from its centre), and so the "
-                    "wall")
+                    f" it must lie above the cell (which reaches {reach:.3g} m from its "
+                    "centre) and so above the wall")
         elif isinstance(self.field, FixedMagnet):
             self._check_fixed_magnet(self.field, reach)
 
