@@ -240,19 +240,32 @@ def test_the_run_ends_at_the_requested_time():
 
 # -- one source of defaults ---------------------------------------------------------
 
-def test_a_scenario_written_from_the_docs_is_the_paper_preset(tmp_path):
-    """mode, species and gains as the README says: the same model as `paper-i` (the old
-    defaults gave the literal model without rotor inertia at a 200 us step)."""
+@pytest.mark.parametrize(
+    ("preset", "extra"),
+    [
+        ("paper-i", ""),
+        ("paper-ii", ""),
+        ("paper-i-literal", '[arm]\nrotor_inertia = false\n[control]\ngains = "paper-i"\n'
+                            'sample_time = "1 us"\n[simulation]\ndt = "100 us"\n'),
+    ],
+)
+def test_a_scenario_written_from_the_docs_is_the_paper_preset(tmp_path, preset, extra):
+    """mode, species and gains as the README says give the same model as the preset (the
+    old defaults gave the literal model without rotor inertia at a 200 us step, yaw PWM
+    active 99.99 % of the time); the literal model only when asked for."""
+    gains = "paper-ii" if preset == "paper-ii" else "paper-i"
+    text = ('mode = "closed-loop"\n[swimmer]\nspecies = "msr1"\n'
+            + (extra or f'[control]\ngains = "{gains}"\n'))
     path = tmp_path / "mine.toml"
-    path.write_text('mode = "closed-loop"\n[swimmer]\nspecies = "msr1"\n'
-                    '[control]\ngains = "paper-i"\n[simulation]\nduration = 4.0\n')
+    path.write_text(text)
     mine = load_scenario(path).model_dump()
-    preset = load_scenario("paper-i").model_dump()
+    reference = load_scenario(preset).model_dump()
     for key in ("name", "description"):
-        mine.pop(key), preset.pop(key)
-    assert mine == preset
-    assert preset["arm"]["rotor_inertia"] is True
-    assert preset["simulation"]["dt"] == 2.5e-4
+        mine.pop(key), reference.pop(key)
+    reference["simulation"]["duration"] = mine["simulation"]["duration"]
+    assert mine == reference
+    assert mine["arm"]["rotor_inertia"] is (preset != "paper-i-literal")
+    assert mine["simulation"]["dt"] == (1e-4 if extra else 2.5e-4)
 
 
 def test_the_literal_model_only_when_asked():
@@ -260,3 +273,13 @@ def test_the_literal_model_only_when_asked():
     assert literal.arm.rotor_inertia is False
     assert literal.control.sample_time == pytest.approx(1e-6)
     assert load_scenario("paper-ii").arm.rotor_inertia is True
+
+
+def test_a_quantity_with_a_unit_is_the_float_of_its_number():
+    """"50 us" is 5e-5 exactly (the old 50 * 1e-6 was an ulp off the default 5e-5)."""
+    from mtbsim.model.units import to_si
+
+    assert to_si("50 us", "time") == 5e-5
+    assert to_si("100 us", "time") == 1e-4
+    assert to_si("0.62 um", "length") == 0.62e-6
+    assert to_si("121 rpm", "frequency") == 121 / 60

@@ -81,4 +81,9 @@ def to_si(value, dimension: str) -> float:
     if dim != dimension:
         raise ValueError(f"unit {unit!r} is a {dim.replace('_', ' ')}, expected a "
                          f"{dimension.replace('_', ' ')}")
+    # divide by an exact integer where the factor is its inverse, so that "50 us" is
+    # the same float as 5e-5 (multiplying by the inexact 1e-6 is off by an ulp)
+    inverse = round(1.0 / factor)
+    if inverse > 1 and 1.0 / inverse == factor:
+        return number / inverse
     return number * factor
