@@ -141,13 +141,13 @@ def _check(name, overrides, base=BASE):
             assert result.metrics["energy_balance_error_rel"] < 1e-6
 
 
-@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(SWIMMER_CASES)
 def test_swimmer_scenarios_are_refused_or_run_clean(case):
     _check(*case)
 
 
-@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(CLOSED_LOOP_CASES)
 def test_closed_loop_scenarios_are_refused_or_run_clean(case):
     """Without the joint limits (their energy balance: the next test)."""
@@ -158,7 +158,7 @@ def test_closed_loop_scenarios_are_refused_or_run_clean(case):
                           "e.g. arm.magnet.direction=[0, 1, 0], initial.yaw=1 gives 72 A "
                           "within 3 ms; remove this mark once the passive limit is merged",
                    strict=True)
-@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(CLOSED_LOOP_CASES)
 @example(("paper-i", {"arm.magnet.direction": [0.0, 1.0, 0.0], "initial.yaw": 1.0}))
 def test_closed_loop_scenarios_with_joint_limits_are_refused_or_run_clean(case):
