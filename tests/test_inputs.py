@@ -69,7 +69,7 @@ def test_every_float_of_every_record_must_be_finite(base, bad):
     name, overrides = BASES[base]
     tree = load_scenario(name, **copy.deepcopy(overrides)).model_dump(mode="json")
     leaves = list(_float_leaves(tree))
-    assert len(leaves) > 30
+    assert len(leaves) > 20
     for key, value in leaves:
         message = _refusal(name, **copy.deepcopy(overrides), **{key: _with_nan(value, bad)})
         assert message.startswith(key), (key, message)
@@ -85,7 +85,8 @@ def test_every_float_of_every_record_must_be_finite(base, bad):
          "greater than 0"),
         ("paper-i", {"arm.magnet.dimension": [-0.02, 0.02, 0.02]}, "arm.magnet.dimension",
          "greater than 0"),
-        ("paper-i", {"arm.magnet.direction": [0.0, 0.0, 0.0]}, "arm.magnet", "zero vector"),
+        ("paper-i", {"arm.magnet.direction": [0.0, 0.0, 0.0]}, "arm.magnet.direction",
+         "zero vector"),
         ("paper-i", {"arm.motor.gear_ratio": 0.0}, "arm.motor.gear_ratio", "greater than 0"),
         ("paper-i", {"arm.motor.gear_ratio": -66.0}, "arm.motor.gear_ratio", "greater than"),
         ("paper-i", {"arm.motor.gear_ratio": True}, "arm.motor.gear_ratio", "number"),
@@ -167,6 +168,17 @@ def test_validate_prints_only_the_keys_of_the_reference_kind(capsys):
         assert other not in table
 
 
+def test_arm_and_control_apply_only_in_closed_loop(capsys):
+    """The swimmer alone has no arm: its keys are errors, and validate leaves it out."""
+    message = _refusal("msr1-wall", **{"arm.magnet_height": "3 cm"})
+    assert message.startswith('arm: applies only with mode = "closed-loop"')
+    message = _refusal("paper-i", mode="swimmer")
+    assert message.startswith("control: applies only")
+    assert main(["validate", "msr1-wall"]) == 0
+    assert "[arm" not in capsys.readouterr().out
+    assert load_scenario("paper-i").arm.rotor_inertia is True
+
+
 def test_a_ramp_that_never_reaches_its_final_angle_is_refused():
     message = _refusal("paper-i", **{"control.reference": {"kind": "ramp", "rate": -0.1,
                                                            "final": 0.2}})
@@ -202,6 +214,8 @@ def test_changing_the_species_of_a_resolved_file_is_refused(tmp_path):
          "simulation.output_interval"),
         ("msr1-wall", {"simulation.output_interval": 1.1e-3}, "simulation.output_interval"),
         ("msr1-wall", {"simulation.dt": 2e-3}, "simulation.dt"),
+        # the step must resolve the flagellum's rotation (0.2 rad per step by default)
+        ("msr1-wall", {"swimmer.tail_rate": 2500.0}, "simulation.dt"),
     ],
 )
 def test_a_duration_off_the_time_grid_is_refused(name, overrides, key):
@@ -226,19 +240,32 @@ def test_the_run_ends_at_the_requested_time():
 
 # -- one source of defaults ---------------------------------------------------------
 
-def test_a_scenario_written_from_the_docs_is_the_paper_preset(tmp_path):
-    """mode, species and gains as the README says: the same model as `paper-i` (the old
-    defaults gave the literal model without rotor inertia at a 200 us step)."""
+@pytest.mark.parametrize(
+    ("preset", "extra"),
+    [
+        ("paper-i", ""),
+        ("paper-ii", ""),
+        ("paper-i-literal", '[arm]\nrotor_inertia = false\n[control]\ngains = "paper-i"\n'
+                            'sample_time = "1 us"\n[simulation]\ndt = "100 us"\n'),
+    ],
+)
+def test_a_scenario_written_from_the_docs_is_the_paper_preset(tmp_path, preset, extra):
+    """mode, species and gains as the README says give the same model as the preset (the
+    old defaults gave the literal model without rotor inertia at a 200 us step, yaw PWM
+    active 99.99 % of the time); the literal model only when asked for."""
+    gains = "paper-ii" if preset == "paper-ii" else "paper-i"
+    text = ('mode = "closed-loop"\n[swimmer]\nspecies = "msr1"\n'
+            + (extra or f'[control]\ngains = "{gains}"\n'))
     path = tmp_path / "mine.toml"
-    path.write_text('mode = "closed-loop"\n[swimmer]\nspecies = "msr1"\n'
-                    '[control]\ngains = "paper-i"\n[simulation]\nduration = 4.0\n')
+    path.write_text(text)
     mine = load_scenario(path).model_dump()
-    preset = load_scenario("paper-i").model_dump()
+    reference = load_scenario(preset).model_dump()
     for key in ("name", "description"):
-        mine.pop(key), preset.pop(key)
-    assert mine == preset
-    assert preset["arm"]["rotor_inertia"] is True
-    assert preset["simulation"]["dt"] == 2.5e-4
+        mine.pop(key), reference.pop(key)
+    reference["simulation"]["duration"] = mine["simulation"]["duration"]
+    assert mine == reference
+    assert mine["arm"]["rotor_inertia"] is (preset != "paper-i-literal")
+    assert mine["simulation"]["dt"] == (1e-4 if extra else 2.5e-4)
 
 
 def test_the_literal_model_only_when_asked():
@@ -246,3 +273,13 @@ def test_the_literal_model_only_when_asked():
     assert literal.arm.rotor_inertia is False
     assert literal.control.sample_time == pytest.approx(1e-6)
     assert load_scenario("paper-ii").arm.rotor_inertia is True
+
+
+def test_a_quantity_with_a_unit_is_the_float_of_its_number():
+    """"50 us" is 5e-5 exactly (the old 50 * 1e-6 was an ulp off the default 5e-5)."""
+    from mtbsim.model.units import to_si
+
+    assert to_si("50 us", "time") == 5e-5
+    assert to_si("100 us", "time") == 1e-4
+    assert to_si("0.62 um", "length") == 0.62e-6
+    assert to_si("121 rpm", "frequency") == 121 / 60

@@ -188,7 +188,10 @@ def _message(exc: ValidationError) -> str:
     err = errors[0]
     shown, model = _resolve(err["loc"])
     msg = err["msg"].removeprefix("Value error, ")
-    if err["type"] == "union_tag_invalid":
+    if err["type"] == "union_tag_not_found":
+        shown.append("kind")
+        msg = "missing required key"
+    elif err["type"] == "union_tag_invalid":
         shown.append("kind")
         msg = f"unknown kind {err['ctx']['tag']!r} (valid: {err['ctx']['expected_tags']})"
     else:

@@ -193,4 +193,12 @@ def to_si(value, dimension: str) -> float:
     if quantity.dimensionality != target.dimensionality:
         raise ValueError(f"expected {DIMENSIONS[dimension].words}, got "
                          f"{_words(ureg, quantity.dimensionality)} ({value!r})")
-    return float(quantity.to(target).magnitude)
+    if number == 0.0:
+        return 0.0
+    factor = float((quantity / number).to(target).magnitude)
+    # divide by an exact integer where the factor is its inverse, so that "50 us" is
+    # the same float as 5e-5 (multiplying by the inexact 1e-6 is off by an ulp)
+    inverse = round(1.0 / factor) if factor != 0.0 else 0
+    if inverse > 1 and 1.0 / inverse == factor:
+        return number / inverse
+    return number * factor
