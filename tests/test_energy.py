@@ -19,12 +19,12 @@ def _metrics(**overrides):
 
 
 def _check_passive(m):
-    assert m["energy_balance_error_rel"] <= 1e-9
+    assert max(m["motor_current_peak_A"].values()) < I_BOUND
     # nothing is dissipated that was not put in by the supply or by the moving limits
     assert m["dissipated_energy_J"] <= (m["electrical_energy_J"] - m["limit_work_J"]
                                         - m["energy_stored_change_J"]) * (1 + 1e-9)
+    assert m["energy_balance_error_rel"] <= 1e-9
     assert m["resistive_loss_J"] >= 0.0 and m["limit_impact_loss_J"] >= 0.0
-    assert max(m["motor_current_peak_A"].values()) < I_BOUND
 
 
 @pytest.mark.parametrize("overrides", [
@@ -104,7 +104,8 @@ def _scenarios(draw):
          "arm.limits.damping": draw(st.sampled_from(["growing", "always"])),
          "arm.limits.side": draw(st.sampled_from(["joint", "swimmer"])),
          "arm.limits.lead_angle": draw(st.floats(0.0, 0.2)),
-         "arm.limits.lead_distance": draw(st.sampled_from([0.0, 1e-6, 1e-4]))}
+         "arm.limits.lead_distance": draw(st.sampled_from([0.0, 1e-6, 1e-4])),
+         "control.pwm_mode": draw(st.sampled_from(["continuous", "latched"]))}
     gains = list(mtbsim.load_scenario("paper-i").control.gains.as_tuple())
     scale = draw(st.floats(0.01, 100.0))
     o["control.gains"] = [g * scale for g in gains]
@@ -120,7 +121,7 @@ def _scenarios(draw):
 
 
 @given(_scenarios())
-@settings(max_examples=12, deadline=None)
+@settings(max_examples=25, deadline=None)
 def test_every_closed_loop_run_is_passive_and_its_currents_bounded(overrides):
     r = mtbsim.simulate(mtbsim.load_scenario("paper-i", **overrides))
     m = r.metrics
