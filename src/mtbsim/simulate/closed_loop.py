@@ -7,11 +7,10 @@ resolved exactly into on/off segments, and each joint's linear electromechanical
 unilateral constraints that move with the swimmer, impacts and releases found within
 the segment (``physics.joint_limits``). The swimmer advances by classical RK4 in steps
 ``H = m h`` (``simulation.dt``): its first stage is evaluated at the step's start with
-the magnet where it is; the
-controllers of the step then see the swimmer's pose extrapolated linearly from that
-stage (position and yaw, with their exact rates), the joints advance, and the remaining
-stages use the magnet pose at the middle (mean of the joint values at the step's start
-and end) and at the end of the step.
+the magnet where it is; the controllers of the step then see the swimmer's pose
+extrapolated linearly from that stage (position and yaw, with their exact rates), the
+joints advance, and the remaining stages use the magnet pose at the middle (mean of the
+joint values at the step's start and end) and at the end of the step.
 """
 
 from typing import NamedTuple
