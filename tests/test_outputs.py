@@ -15,8 +15,8 @@ import xarray as xr
 
 import mtbsim
 from mtbsim.app import cli
+from mtbsim.app import result as res
 from mtbsim.app.cli import main
-from mtbsim.app.result import MARKER, OutputError, lock, staged
 
 SHORT = ["--duration", "0.01", "--no-figures"]
 
@@ -70,9 +70,9 @@ def test_save_never_touches_a_folder_with_user_files(tmp_path, short_result):
     folder = tmp_path / "msr1-wall"
     folder.mkdir()
     (folder / "notes.txt").write_text("notes")
-    with pytest.raises(OutputError, match="not empty"):
+    with pytest.raises(res.OutputError, match="not empty"):
         short_result.save(folder, figures=False)
-    with pytest.raises(OutputError, match="not an mtbsim result"):
+    with pytest.raises(res.OutputError, match="not an mtbsim result"):
         short_result.save(folder, figures=False, overwrite=True)
     assert [p.name for p in tmp_path.iterdir()] == ["msr1-wall"]
     assert [p.name for p in folder.iterdir()] == ["notes.txt"]
@@ -83,16 +83,16 @@ def test_save_into_the_current_folder_is_refused(tmp_path, monkeypatch, short_re
     (tmp_path / "analysis.py").write_text("mine")
     monkeypatch.chdir(tmp_path)
     for overwrite in (False, True):
-        with pytest.raises(OutputError):
+        with pytest.raises(res.OutputError):
             short_result.save(".", figures=False, overwrite=overwrite)
     assert [p.name for p in tmp_path.iterdir()] == ["analysis.py"]
 
 
 def test_overwrite_replaces_only_an_mtbsim_result(tmp_path, short_result):
     folder = short_result.save(tmp_path / "r", figures=False)
-    marker = json.loads((folder / MARKER).read_text())
-    assert set(marker["files"]) == {p.name for p in folder.iterdir()} - {MARKER}
-    with pytest.raises(OutputError, match="not empty"):
+    marker = json.loads((folder / res.MARKER).read_text())
+    assert set(marker["files"]) == {p.name for p in folder.iterdir()} - {res.MARKER}
+    with pytest.raises(res.OutputError, match="not empty"):
         short_result.save(folder, figures=False)
     longer = mtbsim.simulate(mtbsim.load_scenario("msr1-wall",
                                                   **{"simulation.duration": 0.02}))
@@ -100,7 +100,7 @@ def test_overwrite_replaces_only_an_mtbsim_result(tmp_path, short_result):
     assert mtbsim.Result.load(folder).metrics == longer.metrics
     assert [p.name for p in tmp_path.iterdir()] == ["r"]  # no scratch or lock left
     (folder / "notes.txt").write_text("notes")
-    with pytest.raises(OutputError, match=r"did not write \(notes.txt\)"):
+    with pytest.raises(res.OutputError, match=r"did not write \(notes.txt\)"):
         short_result.save(folder, figures=False, overwrite=True)
     assert (folder / "notes.txt").read_text() == "notes"
 
@@ -134,8 +134,8 @@ def test_result_folders_follow_the_umask(tmp_path, short_result):
 
 def test_a_result_finished_while_its_folder_was_taken_is_kept(tmp_path):
     target = tmp_path / "r"
-    with pytest.raises(OutputError, match="kept in") as info, lock(target), \
-            staged(target) as folder:
+    with pytest.raises(res.OutputError, match="kept in") as info, res.lock(target), \
+            res.staged(target) as folder:
         (folder / "result.nc").write_text("data")
         target.mkdir()
         (target / "notes.txt").write_text("notes")  # the user, during the run
@@ -186,7 +186,7 @@ def test_a_very_long_variant_name_is_shortened_with_a_hash():
 
 
 def test_a_locked_result_folder_is_refused(tmp_path, capsys):
-    with lock(tmp_path / "msr1-wall"):
+    with res.lock(tmp_path / "msr1-wall"):
         assert main(["run", "msr1-wall", "--out", str(tmp_path), *SHORT]) == 2
         assert "another mtbsim process" in _one_error_line(capsys.readouterr().err)
     assert main(["run", "msr1-wall", "--out", str(tmp_path), *SHORT]) == 0

@@ -11,10 +11,10 @@ __version__ = "0.1.0"
 
 from mtbsim.app.api import simulate, simulate_many
 from mtbsim.app.config import ConfigError, load_scenario, preset_names
-from mtbsim.app.result import Result
+from mtbsim.app.result import OutputError, Result
 from mtbsim.simulate.runs import SimulationError
 
 __all__ = [
-    "ConfigError", "Result", "SimulationError", "__version__", "load_scenario", "preset_names",
-    "simulate", "simulate_many",
+    "ConfigError", "OutputError", "Result", "SimulationError", "__version__", "load_scenario",
+    "preset_names", "simulate", "simulate_many",
 ]

@@ -1,5 +1,6 @@
 """The public entry points: ``simulate`` one scenario, ``simulate_many`` in parallel."""
 
+import functools
 import json
 import math
 import os
@@ -52,21 +53,29 @@ def _git_commit() -> str | None:
     return commit + ("-dirty" if dirty else "")
 
 
-def run_information() -> dict:
-    """Provenance of a run about to start: date (UTC), host, platform, command line,
-    the versions of Python, mtbsim and its dependencies, and the git commit of the
-    sources when there is one. :func:`simulate` adds ``wall_time_s``."""
+@functools.cache
+def _installation() -> tuple:
+    """The facts of this process that do not change while it runs (its code was
+    imported once): host, platform, versions, git commit; looked up once (~30 ms)."""
     versions = {}
     for name in DEPENDENCIES:
         try:
             versions[name] = metadata.version(name)
         except metadata.PackageNotFoundError:
             continue
-    return {"date_utc": datetime.now(UTC).isoformat(timespec="seconds"),
-            "host": platform.node(), "platform": platform.platform(),
-            "command": sys.argv, "python": platform.python_version(),
-            "mtbsim_version": __version__, "git_commit": _git_commit(),
-            "dependencies": versions}
+    return (("host", platform.node()), ("platform", platform.platform()),
+            ("python", platform.python_version()), ("mtbsim_version", __version__),
+            ("git_commit", _git_commit()), ("dependencies", tuple(versions.items())))
+
+
+def run_information() -> dict:
+    """Provenance of a run about to start: date (UTC), command line, host, platform,
+    the versions of Python, mtbsim and its dependencies, and the git commit of the
+    sources when there is one. :func:`simulate` adds ``wall_time_s``."""
+    information = {"date_utc": datetime.now(UTC).isoformat(timespec="seconds"),
+                   "command": list(sys.argv), **dict(_installation())}
+    information["dependencies"] = dict(information["dependencies"])
+    return information
 
 
 def dataset_attributes(scenario: Scenario, information: dict) -> dict:

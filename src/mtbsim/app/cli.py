@@ -3,6 +3,7 @@
 import argparse
 import contextlib
 import hashlib
+import math
 import os
 import re
 import shutil
@@ -67,7 +68,7 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def variant_name(base: str, assignments: list[str]) -> str:
-    """The result name of a preset run with ``--set`` overrides.
+    """The result name of a run with ``--set`` overrides and no name of its own.
 
     ``base__key_value__key_value`` with every run of characters other than letters,
     digits, ``.``, ``-`` and ``_`` replaced by ``_``, e.g. ``paper-i`` with
@@ -116,11 +117,9 @@ def _targets(sources: list[str], scenarios, out: Path) -> list[Path]:
 
 
 def _size(n: float) -> str:
-    for unit in ("B", "kB", "MB", "GB", "TB"):
-        if n < 1000 or unit == "TB":
-            return f"{n:.3g} {unit}"
-        n /= 1000
-    raise AssertionError  # unreachable
+    units = ("B", "kB", "MB", "GB", "TB", "PB")
+    i = min(int(math.log10(max(n, 1.0)) // 3), len(units) - 1)
+    return f"{n / 1000**i:.3g} {units[i]}"
 
 
 def _check_disk(scenarios, out: Path) -> None:
@@ -315,11 +314,12 @@ def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``mtbsim`` command; returns the exit status.
 
     Exit status: 0 done; 2 bad input, an output that cannot be written, or a failed
-    run (one line each on stderr); 128 + the signal number (130 Ctrl-C, 143 SIGTERM)
-    when interrupted, after removing the unfinished results.
+    run (one line each on stderr); for ``run``, 128 + the signal number (130 Ctrl-C,
+    143 SIGTERM) when interrupted, after removing the unfinished results.
     """
     args = _parser().parse_args(argv)
-    previous = {sig: signal.signal(sig, _on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
+    handled = (signal.SIGINT, signal.SIGTERM) if args.command in ("run", "run-main") else ()
+    previous = {sig: signal.signal(sig, _on_signal) for sig in handled}
     try:
         return _command(args)
     except (ConfigError, OutputError, SimulationError, OSError) as exc:
