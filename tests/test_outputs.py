@@ -200,18 +200,25 @@ def test_a_locked_result_folder_is_refused(tmp_path, capsys):
     (signal.SIGINT, ["msr1-wall"]),
     (signal.SIGTERM, ["msr1-wall", "msr1-bulk"]),  # two workers
 ])
-def test_an_interrupted_run_removes_its_scratch_files(tmp_path, sig, scenarios):
+def test_an_interrupted_run_removes_its_scratch_files(tmp_path, capsys, sig, scenarios):
+    """Also: while it runs, a second process is refused the same result folder."""
     out = tmp_path / "out"
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "mtbsim.app.cli", "run", *scenarios, "--out", str(out),
-         "--duration", "600", "--no-figures", "--jobs", "2"],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    deadline = time.monotonic() + 90
-    while len(list(out.glob(".*.run.*"))) < len(scenarios):
-        assert proc.poll() is None and time.monotonic() < deadline
-        time.sleep(0.1)
-    proc.send_signal(sig)
-    _, err = proc.communicate(timeout=60)
+    with subprocess.Popen(
+            [sys.executable, "-m", "mtbsim.app.cli", "run", *scenarios, "--out", str(out),
+             "--duration", "600", "--no-figures", "--jobs", "2"],
+            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) as proc:
+        try:
+            deadline = time.monotonic() + 90
+            while len(list(out.glob(".*.run.*"))) < len(scenarios):
+                assert proc.poll() is None and time.monotonic() < deadline
+                time.sleep(0.1)
+            assert main(["run", scenarios[0], "--out", str(out), *SHORT]) == 2
+            assert "another mtbsim process" in _one_error_line(capsys.readouterr().err)
+            proc.send_signal(sig)
+            _, err = proc.communicate(timeout=60)
+        finally:
+            if proc.poll() is None:
+                proc.kill()
     assert proc.returncode == 128 + sig
     line = _one_error_line("\n".join(l for l in err.splitlines() if "will take" not in l))
     assert "interrupted" in line and signal.Signals(sig).name in line

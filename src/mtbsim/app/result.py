@@ -164,7 +164,8 @@ def check_target(directory: str | Path, overwrite: bool = False) -> None:
                           "replaces an earlier mtbsim result")
     listed = _listed_files(target)
     if listed is None:
-        raise OutputError(f"{target}: not an mtbsim result (no {MARKER}); not replaced")
+        raise OutputError(f"{target}: not an mtbsim result (no {MARKER}); not replaced: "
+                          "remove it yourself or write elsewhere")
     extra = sorted(entries - listed - {MARKER})
     if extra:
         raise OutputError(f"{target}: holds files mtbsim did not write "
