@@ -192,17 +192,26 @@ def _execute(scenarios, targets, figures: bool, force: bool, jobs: int) -> list[
     errors = []
     if jobs > 1 and len(scenarios) > 1:
         import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor
+        from concurrent.futures.process import BrokenProcessPool
 
-        # fork: the workers inherit the loaded kernels; terminate() stops them at once
-        with multiprocessing.get_context("fork").Pool(
-                min(jobs, len(scenarios)), initializer=_worker_signals) as pool:
-            pending = [pool.apply_async(_run_one, (s, t, figures, force))
+        # fork: the workers inherit the loaded kernels
+        pool = ProcessPoolExecutor(min(jobs, len(scenarios)), initializer=_worker_signals,
+                                   mp_context=multiprocessing.get_context("fork"))
+        try:
+            futures = [pool.submit(_run_one, s, t, figures, force)
                        for s, t in zip(scenarios, targets, strict=True)]
-            for scenario, job in zip(scenarios, pending, strict=True):
+            for scenario, future in zip(scenarios, futures, strict=True):
                 try:
-                    print(job.get(), flush=True)
-                except RUN_ERRORS as exc:
+                    print(future.result(), flush=True)
+                except (*RUN_ERRORS, BrokenProcessPool) as exc:
                     errors.append(f"{scenario.name}: {_message(exc)}")
+        except BaseException:  # interrupted: stop the workers now
+            for child in multiprocessing.active_children():
+                child.terminate()
+            raise
+        finally:
+            pool.shutdown(cancel_futures=True)
     else:
         for scenario, target in zip(scenarios, targets, strict=True):
             try:
