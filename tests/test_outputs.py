@@ -198,7 +198,7 @@ def test_a_locked_result_folder_is_refused(tmp_path, capsys):
 @pytest.mark.parametrize(("sig", "scenarios"), [
     (signal.SIGTERM, ["msr1-wall"]),
     (signal.SIGINT, ["msr1-wall"]),
-    (signal.SIGTERM, ["msr1-wall", "msr1-bulk"]),  # two workers
+    (signal.SIGINT, ["msr1-wall", "msr1-bulk"]),  # two workers
 ])
 def test_an_interrupted_run_removes_its_scratch_files(tmp_path, capsys, sig, scenarios):
     """Also: while it runs, a second process is refused the same result folder."""
@@ -223,6 +223,64 @@ def test_an_interrupted_run_removes_its_scratch_files(tmp_path, capsys, sig, sce
     line = _one_error_line("\n".join(l for l in err.splitlines() if "will take" not in l))
     assert "interrupted" in line and signal.Signals(sig).name in line
     assert list(out.iterdir()) == []
+
+
+@pytest.mark.filterwarnings("ignore::pytest.PytestUnraisableExceptionWarning")
+def test_a_signal_swallowed_by_a_finalizer_still_stops_the_run():
+    """Python drops an exception raised in a finalizer (it happened in one SIGTERM of
+    six, in a weakref callback): the signal is also recorded and checked."""
+
+    class Finalised:
+        def __del__(self):
+            signal.raise_signal(signal.SIGTERM)  # the handler raises in here
+
+    before = signal.getsignal(signal.SIGTERM)
+    stop = cli._Stop()
+    try:
+        Finalised()
+        with pytest.raises(cli.Interrupted):
+            stop.check()
+    finally:
+        stop.restore()
+    assert signal.getsignal(signal.SIGTERM) == before
+
+
+def test_an_interrupted_batch_keeps_its_finished_runs(tmp_path):
+    from mtbsim.app.config import scenario_to_toml
+
+    long = mtbsim.load_scenario("msr1-wall", simulation={"duration": 600.0}, name="long")
+    (tmp_path / "long.toml").write_text(scenario_to_toml(long))
+    out = tmp_path / "out"
+    with subprocess.Popen(
+            [sys.executable, "-m", "mtbsim.app.cli", "run", str(tmp_path / "long.toml"),
+             "msr1-bulk", "--out", str(out), "--no-figures", "--jobs", "2"],
+            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) as proc:
+        try:
+            deadline = time.monotonic() + 90
+            while not (out / "msr1-bulk").exists():
+                assert proc.poll() is None and time.monotonic() < deadline
+                time.sleep(0.1)
+            assert list(out.glob(".long.run.*"))
+            proc.send_signal(signal.SIGTERM)
+            proc.communicate(timeout=60)
+        finally:
+            if proc.poll() is None:
+                proc.kill()
+    assert proc.returncode == 128 + signal.SIGTERM
+    assert sorted(p.name for p in out.iterdir()) == ["msr1-bulk"]
+    assert mtbsim.Result.load(out / "msr1-bulk").metrics["simulated_time_s"] == 10.0
+
+
+def test_an_earlier_result_is_replaced_without_an_atomic_exchange(tmp_path, monkeypatch,
+                                                                   short_result):
+    """Where renameat2 is missing, two renames replace it; nothing is left beside it."""
+    folder = short_result.save(tmp_path / "r", figures=False)
+    monkeypatch.setattr(res, "_exchange", lambda a, b: False)
+    longer = mtbsim.simulate(mtbsim.load_scenario("msr1-wall",
+                                                  **{"simulation.duration": 0.02}))
+    longer.save(folder, figures=False, overwrite=True)
+    assert mtbsim.Result.load(folder).metrics == longer.metrics
+    assert [p.name for p in tmp_path.iterdir()] == ["r"]
 
 
 # -- file-system errors ----------------------------------------------------------------

@@ -186,42 +186,42 @@ def _worker_signals() -> None:
 RUN_ERRORS = (ConfigError, OutputError, SimulationError, OSError)
 
 
-def _execute(scenarios, targets, figures: bool, force: bool, jobs: int) -> list[str]:
-    """Run every scenario, printing one line per finished run; returns the errors of
-    the runs that failed (the others still finish and are saved)."""
-    errors = []
-    if jobs > 1 and len(scenarios) > 1:
-        import multiprocessing
-        from concurrent.futures import ProcessPoolExecutor
-        from concurrent.futures.process import BrokenProcessPool
+def _execute(scenarios, targets, figures: bool, force: bool, jobs: int, stop) -> list[str]:
+    """Run every scenario in worker processes, printing one line per finished run;
+    returns the errors of the runs that failed (the others still finish and are saved).
 
-        # fork: the workers inherit the loaded kernels
-        pool = ProcessPoolExecutor(min(jobs, len(scenarios)), initializer=_worker_signals,
-                                   mp_context=multiprocessing.get_context("fork"))
-        try:
-            futures = [pool.submit(_run_one, s, t, figures, force)
-                       for s, t in zip(scenarios, targets, strict=True)]
-            for scenario, future in zip(scenarios, futures, strict=True):
-                try:
-                    print(future.result(), flush=True)
-                except (*RUN_ERRORS, BrokenProcessPool) as exc:
-                    errors.append(f"{scenario.name}: {_message(exc)}")
-        except BaseException:  # interrupted: stop the workers now
-            for child in multiprocessing.active_children():
-                child.terminate()
-            raise
-        finally:
-            pool.shutdown(cancel_futures=True)
-    else:
-        for scenario, target in zip(scenarios, targets, strict=True):
+    The runs go to workers even with ``jobs == 1`` so that this process only waits and
+    notices a signal within 0.1 s whatever the workers are computing.
+    """
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor, wait
+    from concurrent.futures.process import BrokenProcessPool
+
+    errors = []
+    # fork: the workers start at once with the modules already imported
+    pool = ProcessPoolExecutor(max(1, min(jobs, len(scenarios))), initializer=_worker_signals,
+                               mp_context=multiprocessing.get_context("fork"))
+    try:
+        futures = [pool.submit(_run_one, s, t, figures, force)
+                   for s, t in zip(scenarios, targets, strict=True)]
+        for scenario, future in zip(scenarios, futures, strict=True):
+            while not future.done():
+                stop.check()
+                wait([future], timeout=0.1)
             try:
-                print(_run_one(scenario, target, figures, force), flush=True)
-            except RUN_ERRORS as exc:
+                print(future.result(), flush=True)
+            except (*RUN_ERRORS, BrokenProcessPool) as exc:
                 errors.append(f"{scenario.name}: {_message(exc)}")
+    except BaseException:  # interrupted: stop the workers now
+        for child in multiprocessing.active_children():
+            child.terminate()
+        raise
+    finally:
+        pool.shutdown(cancel_futures=True)
     return errors
 
 
-def _run(sources, out: Path, assignments, duration, figures: bool, jobs: int, *,
+def _run(sources, out: Path, assignments, duration, figures: bool, jobs: int, stop, *,
          name: str | None = None, force: bool = False, allow_large: bool = False) -> None:
     """Check everything that can be checked, then run: scenarios, names, free disk
     space, result folders and their locks, before any run starts."""
@@ -239,7 +239,8 @@ def _run(sources, out: Path, assignments, duration, figures: bool, jobs: int, *,
             _check_disk(scenarios, out)
         try:
             _announce_long_runs(scenarios)
-            errors = _execute(scenarios, targets, figures, force, jobs)
+            stop.check()
+            errors = _execute(scenarios, targets, figures, force, jobs, stop)
         finally:  # after an interruption: what killed workers left behind
             for target in targets:
                 remove_scratch(target)
@@ -259,10 +260,35 @@ class Interrupted(BaseException):
         self.signum = signum
 
 
-def _on_signal(signum, frame) -> None:
-    for sig in (signal.SIGINT, signal.SIGTERM):  # the clean-up is not interrupted again
-        signal.signal(sig, signal.SIG_IGN)
-    raise Interrupted(signum)
+class _Stop:
+    """Catches SIGINT and SIGTERM while a command runs.
+
+    The handler raises :class:`Interrupted` at once, and also records the signal: an
+    exception raised in a finalizer or weakref callback is swallowed by Python, so the
+    run loop also calls :meth:`check`. Later signals are ignored (the clean-up runs in
+    peace); the previous handlers come back on :meth:`restore`.
+    """
+
+    SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+    def __init__(self):
+        self.signum = None
+        self._previous = {sig: signal.signal(sig, self._handle) for sig in self.SIGNALS}
+
+    def _handle(self, signum, frame) -> None:
+        self.signum = signum
+        for sig in self.SIGNALS:
+            signal.signal(sig, signal.SIG_IGN)
+        raise Interrupted(signum)
+
+    def check(self) -> None:
+        """Raise :class:`Interrupted` if a signal has arrived."""
+        if self.signum is not None:
+            raise Interrupted(self.signum)
+
+    def restore(self) -> None:
+        for sig, handler in self._previous.items():
+            signal.signal(sig, handler)
 
 
 def _message(exc: BaseException) -> str:
@@ -289,7 +315,7 @@ def _check_csv_target(path: Path) -> None:
         raise OutputError(f"{parent}: cannot write here: {exc.strerror or exc}") from None
 
 
-def _command(args) -> int:
+def _command(args, stop) -> int:
     if args.command == "presets":
         for name in preset_names():
             print(name)
@@ -299,7 +325,7 @@ def _command(args) -> int:
         print(scenario_to_toml(_load(args.scenario, args.set, None)), end="")
     elif args.command == "run":
         _run(args.scenarios, args.out, args.set, args.duration, not args.no_figures,
-             args.jobs, name=args.name, force=args.force, allow_large=args.allow_large)
+             args.jobs, stop, name=args.name, force=args.force, allow_large=args.allow_large)
     elif args.command == "sweep":
         from mtbsim.app.study import sweep, write_csv
 
@@ -315,7 +341,8 @@ def _command(args) -> int:
 
         return bench_main(["--quick"] if args.quick else [])
     elif args.command == "run-main":
-        _run(MAIN_JOB, args.out, [], None, True, len(os.sched_getaffinity(0)), force=True)
+        _run(MAIN_JOB, args.out, [], None, True, len(os.sched_getaffinity(0)), stop,
+             force=True)
     return 0
 
 
@@ -327,10 +354,9 @@ def main(argv: list[str] | None = None) -> int:
     143 SIGTERM) when interrupted, after removing the unfinished results.
     """
     args = _parser().parse_args(argv)
-    handled = (signal.SIGINT, signal.SIGTERM) if args.command in ("run", "run-main") else ()
-    previous = {sig: signal.signal(sig, _on_signal) for sig in handled}
+    stop = _Stop() if args.command in ("run", "run-main") else None
     try:
-        return _command(args)
+        return _command(args, stop)
     except (ConfigError, OutputError, SimulationError, OSError) as exc:
         print(f"mtbsim: error: {_message(exc)}", file=sys.stderr)
     except _RunsFailed as exc:
@@ -341,8 +367,8 @@ def main(argv: list[str] | None = None) -> int:
               "results removed", file=sys.stderr)
         return 128 + exc.signum
     finally:
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)
+        if stop is not None:
+            stop.restore()
     return 2
 
 
