@@ -410,6 +410,13 @@ def test_a_table_override_merges_into_the_table():
     sc = mtbsim.load_scenario("paper-i", control={"gains": {"K_p31": 5.0}})
     assert sc.control.gains.K_p31 == 5.0
     assert sc.control.gains.K_p32 == preset.control.gains.K_p32
+    sc = mtbsim.load_scenario("paper-i", control={"reference": {"amplitude": 0.1}})
+    assert sc.control.reference.frequency == preset.control.reference.frequency
+    # another kind replaces the table: the sine's keys do not apply to a step
+    sc = mtbsim.load_scenario("paper-i", **{"control.reference.amplitude": 0.2,
+                                            "control.reference": {"kind": "step",
+                                                                  "value": 0.1}})
+    assert sc.control.reference == type(preset.control.reference)(kind="step", value=0.1)
 
 
 def test_simulate_accepts_a_preset_name_or_a_path(tmp_path):

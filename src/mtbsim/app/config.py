@@ -47,7 +47,9 @@ def _read_toml(name_or_path: str | Path) -> dict:
 
 def _set_dotted(tree: dict, key: str, value) -> None:
     """Set the dotted ``key``; a table (dict) value is merged key by key into a table
-    already there, so ``simulation={"duration": 2}`` keeps the other simulation keys."""
+    already there, so ``simulation={"duration": 2}`` keeps the other simulation keys,
+    unless it names another ``kind`` (a step reference in place of a sine): then it
+    replaces the table, whose keys belong to the other kind."""
     parts = key.split(".")
     node = tree
     for part in parts[:-1]:
@@ -55,7 +57,9 @@ def _set_dotted(tree: dict, key: str, value) -> None:
         if not isinstance(child, dict):
             raise ConfigError(f"{key}: {part!r} is not a table")
         node = child
-    if isinstance(value, dict) and isinstance(node.get(parts[-1]), dict):
+    old = node.get(parts[-1])
+    if (isinstance(value, dict) and isinstance(old, dict)
+            and value.get("kind", old.get("kind")) == old.get("kind")):
         for sub_key, sub_value in value.items():
             _set_dotted(tree, f"{key}.{sub_key}", sub_value)
     else:
@@ -129,7 +133,8 @@ def load_scenario(name_or_path: str | Path, **overrides) -> Scenario:
         Dotted keys with values, e.g. ``**{"simulation.duration": 2.0}``; a plain
         keyword such as ``name="x"`` sets a top-level key. A table (dict) value is
         merged into the table it names: ``simulation={"duration": 2.0}`` changes the
-        duration and keeps the other simulation keys.
+        duration and keeps the other simulation keys (a table with another ``kind``
+        replaces the table).
 
     Raises
     ------
