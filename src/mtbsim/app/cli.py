@@ -1,4 +1,12 @@
-"""Command-line interface: a thin adapter (parse -> load -> simulate -> save)."""
+"""Command-line interface: a thin adapter (parse -> load -> simulate -> save).
+
+``mtbsim run`` checks everything it can before any run starts: the scenarios, their
+result folders ``OUT/<name>`` (distinct, not locked by another process, free or, with
+``--force``, an earlier mtbsim result), the output folder and the free disk space. A run
+with ``--set`` overrides and no name of its own is named after them
+(:func:`variant_name`). The runs go to worker processes; SIGINT or SIGTERM stops them,
+removes their scratch folders and exits with 128 + the signal number.
+"""
 
 import argparse
 import contextlib
@@ -22,7 +30,7 @@ MAIN_JOB = ("paper-i", "paper-ii", "msr1-bulk", "msr1-wall", "msr1-uturn")
 
 
 def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="mtbsim", description=__doc__)
+    p = argparse.ArgumentParser(prog="mtbsim", description=__doc__.split("\n\n")[0])
     p.add_argument("--version", action="version", version=f"mtbsim {__version__}")
     sub = p.add_subparsers(dest="command", required=True)
 
