@@ -15,8 +15,8 @@ import xarray as xr
 
 import mtbsim
 from mtbsim.app import cli
+from mtbsim.app import result as res
 from mtbsim.app.cli import main
-from mtbsim.app.result import MARKER, OutputError, lock, staged
 
 SHORT = ["--duration", "0.01", "--no-figures"]
 
@@ -70,9 +70,9 @@ def test_save_never_touches_a_folder_with_user_files(tmp_path, short_result):
     folder = tmp_path / "msr1-wall"
     folder.mkdir()
     (folder / "notes.txt").write_text("notes")
-    with pytest.raises(OutputError, match="not empty"):
+    with pytest.raises(res.OutputError, match="not empty"):
         short_result.save(folder, figures=False)
-    with pytest.raises(OutputError, match="not an mtbsim result"):
+    with pytest.raises(res.OutputError, match="not an mtbsim result"):
         short_result.save(folder, figures=False, overwrite=True)
     assert [p.name for p in tmp_path.iterdir()] == ["msr1-wall"]
     assert [p.name for p in folder.iterdir()] == ["notes.txt"]
@@ -83,16 +83,16 @@ def test_save_into_the_current_folder_is_refused(tmp_path, monkeypatch, short_re
     (tmp_path / "analysis.py").write_text("mine")
     monkeypatch.chdir(tmp_path)
     for overwrite in (False, True):
-        with pytest.raises(OutputError):
+        with pytest.raises(res.OutputError):
             short_result.save(".", figures=False, overwrite=overwrite)
     assert [p.name for p in tmp_path.iterdir()] == ["analysis.py"]
 
 
 def test_overwrite_replaces_only_an_mtbsim_result(tmp_path, short_result):
     folder = short_result.save(tmp_path / "r", figures=False)
-    marker = json.loads((folder / MARKER).read_text())
-    assert set(marker["files"]) == {p.name for p in folder.iterdir()} - {MARKER}
-    with pytest.raises(OutputError, match="not empty"):
+    marker = json.loads((folder / res.MARKER).read_text())
+    assert set(marker["files"]) == {p.name for p in folder.iterdir()} - {res.MARKER}
+    with pytest.raises(res.OutputError, match="not empty"):
         short_result.save(folder, figures=False)
     longer = mtbsim.simulate(mtbsim.load_scenario("msr1-wall",
                                                   **{"simulation.duration": 0.02}))
@@ -100,7 +100,7 @@ def test_overwrite_replaces_only_an_mtbsim_result(tmp_path, short_result):
     assert mtbsim.Result.load(folder).metrics == longer.metrics
     assert [p.name for p in tmp_path.iterdir()] == ["r"]  # no scratch or lock left
     (folder / "notes.txt").write_text("notes")
-    with pytest.raises(OutputError, match=r"did not write \(notes.txt\)"):
+    with pytest.raises(res.OutputError, match=r"did not write \(notes.txt\)"):
         short_result.save(folder, figures=False, overwrite=True)
     assert (folder / "notes.txt").read_text() == "notes"
 
@@ -134,8 +134,8 @@ def test_result_folders_follow_the_umask(tmp_path, short_result):
 
 def test_a_result_finished_while_its_folder_was_taken_is_kept(tmp_path):
     target = tmp_path / "r"
-    with pytest.raises(OutputError, match="kept in") as info, lock(target), \
-            staged(target) as folder:
+    with pytest.raises(res.OutputError, match="kept in") as info, res.lock(target), \
+            res.staged(target) as folder:
         (folder / "result.nc").write_text("data")
         target.mkdir()
         (target / "notes.txt").write_text("notes")  # the user, during the run
@@ -186,7 +186,7 @@ def test_a_very_long_variant_name_is_shortened_with_a_hash():
 
 
 def test_a_locked_result_folder_is_refused(tmp_path, capsys):
-    with lock(tmp_path / "msr1-wall"):
+    with res.lock(tmp_path / "msr1-wall"):
         assert main(["run", "msr1-wall", "--out", str(tmp_path), *SHORT]) == 2
         assert "another mtbsim process" in _one_error_line(capsys.readouterr().err)
     assert main(["run", "msr1-wall", "--out", str(tmp_path), *SHORT]) == 0
@@ -198,24 +198,89 @@ def test_a_locked_result_folder_is_refused(tmp_path, capsys):
 @pytest.mark.parametrize(("sig", "scenarios"), [
     (signal.SIGTERM, ["msr1-wall"]),
     (signal.SIGINT, ["msr1-wall"]),
-    (signal.SIGTERM, ["msr1-wall", "msr1-bulk"]),  # two workers
+    (signal.SIGINT, ["msr1-wall", "msr1-bulk"]),  # two workers
 ])
-def test_an_interrupted_run_removes_its_scratch_files(tmp_path, sig, scenarios):
+def test_an_interrupted_run_removes_its_scratch_files(tmp_path, capsys, sig, scenarios):
+    """Also: while it runs, a second process is refused the same result folder."""
     out = tmp_path / "out"
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "mtbsim.app.cli", "run", *scenarios, "--out", str(out),
-         "--duration", "600", "--no-figures", "--jobs", "2"],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    deadline = time.monotonic() + 90
-    while len(list(out.glob(".*.run.*"))) < len(scenarios):
-        assert proc.poll() is None and time.monotonic() < deadline
-        time.sleep(0.1)
-    proc.send_signal(sig)
-    _, err = proc.communicate(timeout=60)
+    with subprocess.Popen(
+            [sys.executable, "-m", "mtbsim.app.cli", "run", *scenarios, "--out", str(out),
+             "--duration", "600", "--no-figures", "--jobs", "2"],
+            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) as proc:
+        try:
+            deadline = time.monotonic() + 90
+            while len(list(out.glob(".*.run.*"))) < len(scenarios):
+                assert proc.poll() is None and time.monotonic() < deadline
+                time.sleep(0.1)
+            assert main(["run", scenarios[0], "--out", str(out), *SHORT]) == 2
+            assert "another mtbsim process" in _one_error_line(capsys.readouterr().err)
+            proc.send_signal(sig)
+            _, err = proc.communicate(timeout=60)
+        finally:
+            if proc.poll() is None:
+                proc.kill()
     assert proc.returncode == 128 + sig
     line = _one_error_line("\n".join(l for l in err.splitlines() if "will take" not in l))
     assert "interrupted" in line and signal.Signals(sig).name in line
     assert list(out.iterdir()) == []
+
+
+@pytest.mark.filterwarnings("ignore::pytest.PytestUnraisableExceptionWarning")
+def test_a_signal_swallowed_by_a_finalizer_still_stops_the_run():
+    """Python drops an exception raised in a finalizer (it happened in one SIGTERM of
+    six, in a weakref callback): the signal is also recorded and checked."""
+
+    class Finalised:
+        def __del__(self):
+            signal.raise_signal(signal.SIGTERM)  # the handler raises in here
+
+    before = signal.getsignal(signal.SIGTERM)
+    stop = cli._Stop()
+    try:
+        Finalised()
+        with pytest.raises(cli.Interrupted):
+            stop.check()
+    finally:
+        stop.restore()
+    assert signal.getsignal(signal.SIGTERM) == before
+
+
+def test_an_interrupted_batch_keeps_its_finished_runs(tmp_path):
+    from mtbsim.app.config import scenario_to_toml
+
+    long = mtbsim.load_scenario("msr1-wall", simulation={"duration": 600.0}, name="long")
+    (tmp_path / "long.toml").write_text(scenario_to_toml(long))
+    out = tmp_path / "out"
+    with subprocess.Popen(
+            [sys.executable, "-m", "mtbsim.app.cli", "run", str(tmp_path / "long.toml"),
+             "msr1-bulk", "--out", str(out), "--no-figures", "--jobs", "2"],
+            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) as proc:
+        try:
+            deadline = time.monotonic() + 90
+            while not (out / "msr1-bulk").exists():
+                assert proc.poll() is None and time.monotonic() < deadline
+                time.sleep(0.1)
+            assert list(out.glob(".long.run.*"))
+            proc.send_signal(signal.SIGTERM)
+            proc.communicate(timeout=60)
+        finally:
+            if proc.poll() is None:
+                proc.kill()
+    assert proc.returncode == 128 + signal.SIGTERM
+    assert sorted(p.name for p in out.iterdir()) == ["msr1-bulk"]
+    assert mtbsim.Result.load(out / "msr1-bulk").metrics["simulated_time_s"] == 10.0
+
+
+def test_an_earlier_result_is_replaced_without_an_atomic_exchange(tmp_path, monkeypatch,
+                                                                   short_result):
+    """Where renameat2 is missing, two renames replace it; nothing is left beside it."""
+    folder = short_result.save(tmp_path / "r", figures=False)
+    monkeypatch.setattr(res, "_exchange", lambda a, b: False)
+    longer = mtbsim.simulate(mtbsim.load_scenario("msr1-wall",
+                                                  **{"simulation.duration": 0.02}))
+    longer.save(folder, figures=False, overwrite=True)
+    assert mtbsim.Result.load(folder).metrics == longer.metrics
+    assert [p.name for p in tmp_path.iterdir()] == ["r"]
 
 
 # -- file-system errors ----------------------------------------------------------------
@@ -345,6 +410,13 @@ def test_a_table_override_merges_into_the_table():
     sc = mtbsim.load_scenario("paper-i", control={"gains": {"K_p31": 5.0}})
     assert sc.control.gains.K_p31 == 5.0
     assert sc.control.gains.K_p32 == preset.control.gains.K_p32
+    sc = mtbsim.load_scenario("paper-i", control={"reference": {"amplitude": 0.1}})
+    assert sc.control.reference.frequency == preset.control.reference.frequency
+    # another kind replaces the table: the sine's keys do not apply to a step
+    sc = mtbsim.load_scenario("paper-i", **{"control.reference.amplitude": 0.2,
+                                            "control.reference": {"kind": "step",
+                                                                  "value": 0.1}})
+    assert sc.control.reference == type(preset.control.reference)(kind="step", value=0.1)
 
 
 def test_simulate_accepts_a_preset_name_or_a_path(tmp_path):

@@ -29,13 +29,15 @@ importlib.import_module("mtbsim.simulate")
 _EXPORTS = {
     "ConfigError": "mtbsim.app.config", "load_scenario": "mtbsim.app.config",
     "preset_names": "mtbsim.app.config", "Result": "mtbsim.app.result",
+    "OutputError": "mtbsim.app.result",
     "Plant": "mtbsim.app.plant",
     "simulate_many": "mtbsim.app.api",
     "SimulationError": "mtbsim.simulate.runs",
 }
 
 __all__ = [
-    "ConfigError", "Plant", "Result", "SimulationError", "__version__", "load_scenario",
+    "ConfigError", "OutputError", "Plant", "Result", "SimulationError", "__version__",
+    "load_scenario",
     "preset_names", "simulate", "simulate_many",
 ]
 

@@ -1,5 +1,12 @@
 """Command-line interface: a thin adapter (parse -> load -> simulate -> save).
 
+``mtbsim run`` checks everything it can before any run starts: the scenarios, their
+result folders ``OUT/<name>`` (distinct, not locked by another process, free or, with
+``--force``, an earlier mtbsim result), the output folder and the free disk space. A run
+with ``--set`` overrides and no name of its own is named after them
+(:func:`variant_name`). The runs go to worker processes; SIGINT or SIGTERM stops them,
+removes their scratch folders and exits with 128 + the signal number.
+
 Nothing heavy is imported at module level, so that ``--help`` answers at once: each
 command imports what it needs when it runs.
 """
@@ -7,6 +14,7 @@ command imports what it needs when it runs.
 import argparse
 import contextlib
 import hashlib
+import math
 import os
 import re
 import shutil
@@ -222,7 +230,7 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def variant_name(base: str, assignments: list[str]) -> str:
-    """The result name of a preset run with ``--set`` overrides.
+    """The result name of a run with ``--set`` overrides and no name of its own.
 
     ``base__key_value__key_value`` with every run of characters other than letters,
     digits, ``.``, ``-`` and ``_`` replaced by ``_``, e.g. ``paper-i`` with
@@ -277,11 +285,9 @@ def _targets(sources: list[str], scenarios, out: Path) -> list[Path]:
 
 
 def _size(n: float) -> str:
-    for unit in ("B", "kB", "MB", "GB", "TB"):
-        if n < 1000 or unit == "TB":
-            return f"{n:.3g} {unit}"
-        n /= 1000
-    raise AssertionError  # unreachable
+    units = ("B", "kB", "MB", "GB", "TB", "PB")
+    i = min(int(math.log10(max(n, 1.0)) // 3), len(units) - 1)
+    return f"{n / 1000**i:.3g} {units[i]}"
 
 
 def _check_disk(scenarios, out: Path) -> None:
@@ -362,41 +368,50 @@ def run_errors() -> tuple[type[Exception], ...]:
     return ConfigError, OutputError, SimulationError, CommandError, OSError
 
 
-def _execute(scenarios, targets, figures: bool, force: bool, jobs: int,
+def _execute(scenarios, targets, figures: bool, force: bool, jobs: int, stop,
              quiet: bool) -> list[str]:
-    """Run every scenario, printing one line per finished run; returns the errors of
-    the runs that failed (the others still finish and are saved)."""
+    """Run every scenario in worker processes, printing one line per finished run;
+    returns the errors of the runs that failed (the others still finish and are saved).
+
+    The runs go to workers even with ``jobs == 1`` so that this process only waits and
+    notices a signal within 0.1 s whatever the workers are computing. One run shows its
+    own progress bar; several show one bar of finished runs.
+    """
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor, wait
+    from concurrent.futures.process import BrokenProcessPool
+
     from mtbsim.app.progress import BatchProgress
 
     errors = []
-    if jobs > 1 and len(scenarios) > 1:
-        import multiprocessing
-
-        batch = BatchProgress(len(scenarios), quiet=quiet)
-        # fork: the workers inherit the loaded kernels; terminate() stops them at once
-        with multiprocessing.get_context("fork").Pool(
-                min(jobs, len(scenarios)), initializer=_worker_signals) as pool:
-            pending = [pool.apply_async(_run_one, (s, t, figures, force))
-                       for s, t in zip(scenarios, targets, strict=True)]
-            for scenario, job in zip(scenarios, pending, strict=True):
-                try:
-                    line = job.get()
-                except run_errors() as exc:
-                    errors.append(f"{scenario.name}: {_message(exc)}")
-                else:
-                    print(line, flush=True)
-                batch.update()
-        batch.close()
-    else:
-        for scenario, target in zip(scenarios, targets, strict=True):
+    single = len(scenarios) == 1
+    batch = BatchProgress(len(scenarios), quiet=quiet or single)
+    # fork: the workers start at once with the modules already imported
+    pool = ProcessPoolExecutor(max(1, min(jobs, len(scenarios))), initializer=_worker_signals,
+                               mp_context=multiprocessing.get_context("fork"))
+    try:
+        futures = [pool.submit(_run_one, s, t, figures, force, quiet or not single)
+                   for s, t in zip(scenarios, targets, strict=True)]
+        for scenario, future in zip(scenarios, futures, strict=True):
+            while not future.done():
+                stop.check()
+                wait([future], timeout=0.1)
             try:
-                print(_run_one(scenario, target, figures, force, quiet), flush=True)
-            except run_errors() as exc:
+                print(future.result(), flush=True)
+            except (*run_errors(), BrokenProcessPool) as exc:
                 errors.append(f"{scenario.name}: {_message(exc)}")
+            batch.update()
+    except BaseException:  # interrupted: stop the workers now
+        for child in multiprocessing.active_children():
+            child.terminate()
+        raise
+    finally:
+        batch.close()
+        pool.shutdown(cancel_futures=True)
     return errors
 
 
-def _run(sources, out: Path, assignments, duration, figures: bool, jobs: int, *,
+def _run(sources, out: Path, assignments, duration, figures: bool, jobs: int, stop, *,
          name: str | None = None, force: bool = False, allow_large: bool = False,
          quiet: bool = False) -> None:
     """Check everything that can be checked, then run: scenarios, names, free disk
@@ -422,7 +437,8 @@ def _run(sources, out: Path, assignments, duration, figures: bool, jobs: int, *,
             print(notice, file=sys.stderr, flush=True)
         try:
             _announce_long_runs(scenarios)
-            errors = _execute(scenarios, targets, figures, force, jobs, quiet)
+            stop.check()
+            errors = _execute(scenarios, targets, figures, force, jobs, stop, quiet)
         finally:  # after an interruption: what killed workers left behind
             for target in targets:
                 remove_scratch(target)
@@ -442,10 +458,35 @@ class Interrupted(BaseException):
         self.signum = signum
 
 
-def _on_signal(signum, frame) -> None:
-    for sig in (signal.SIGINT, signal.SIGTERM):  # the clean-up is not interrupted again
-        signal.signal(sig, signal.SIG_IGN)
-    raise Interrupted(signum)
+class _Stop:
+    """Catches SIGINT and SIGTERM while a command runs.
+
+    The handler raises :class:`Interrupted` at once, and also records the signal: an
+    exception raised in a finalizer or weakref callback is swallowed by Python, so the
+    run loop also calls :meth:`check`. Later signals are ignored (the clean-up runs in
+    peace); the previous handlers come back on :meth:`restore`.
+    """
+
+    SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+    def __init__(self):
+        self.signum = None
+        self._previous = {sig: signal.signal(sig, self._handle) for sig in self.SIGNALS}
+
+    def _handle(self, signum, frame) -> None:
+        self.signum = signum
+        for sig in self.SIGNALS:
+            signal.signal(sig, signal.SIG_IGN)
+        raise Interrupted(signum)
+
+    def check(self) -> None:
+        """Raise :class:`Interrupted` if a signal has arrived."""
+        if self.signum is not None:
+            raise Interrupted(self.signum)
+
+    def restore(self) -> None:
+        for sig, handler in self._previous.items():
+            signal.signal(sig, handler)
 
 
 def _message(exc: BaseException) -> str:
@@ -474,7 +515,7 @@ def _check_csv_target(path: Path) -> None:
         raise OutputError(f"{parent}: cannot write here: {exc.strerror or exc}") from None
 
 
-def _command(args) -> int:
+def _command(args, stop) -> int:
     if args.command == "presets":
         _presets()
     elif args.command == "keys":
@@ -485,7 +526,7 @@ def _command(args) -> int:
         print(scenario_to_toml(_load(args.scenario, args.set, None)), end="")
     elif args.command == "run":
         _run(args.scenarios, args.out, args.set, args.duration, not args.no_figures,
-             args.jobs, name=args.name, force=args.force, allow_large=args.allow_large,
+             args.jobs, stop, name=args.name, force=args.force, allow_large=args.allow_large,
              quiet=args.quiet)
     elif args.command == "sweep":
         _check_csv_target(args.out)
@@ -514,7 +555,8 @@ def _command(args) -> int:
 
         return bench_main(["--quick"] if args.quick else [])
     elif args.command == "run-main":
-        _run(MAIN_JOB, args.out, [], None, True, len(os.sched_getaffinity(0)), force=True)
+        _run(MAIN_JOB, args.out, [], None, True, len(os.sched_getaffinity(0)), stop,
+             force=True)
     return 0
 
 
@@ -561,13 +603,13 @@ def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``mtbsim`` command; returns the exit status.
 
     Exit status: 0 done; 2 bad input, an output that cannot be written, or a failed
-    run (one line each on stderr); 128 + the signal number (130 Ctrl-C, 143 SIGTERM)
-    when interrupted, after removing the unfinished results.
+    run (one line each on stderr); for ``run``, 128 + the signal number (130 Ctrl-C,
+    143 SIGTERM) when interrupted, after removing the unfinished results.
     """
     args = _parser().parse_args(argv)
-    previous = {sig: signal.signal(sig, _on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
+    stop = _Stop() if args.command in ("run", "run-main") else None
     try:
-        return _command(args)
+        return _command(args, stop)
     except run_errors() as exc:
         print(f"mtbsim: error: {_message(exc)}", file=sys.stderr)
     except _RunsFailed as exc:
@@ -578,8 +620,8 @@ def main(argv: list[str] | None = None) -> int:
               "results removed", file=sys.stderr)
         return 128 + exc.signum
     finally:
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)
+        if stop is not None:
+            stop.restore()
     return 2
 
 
