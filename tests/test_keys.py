@@ -78,5 +78,5 @@ def test_every_missing_key_is_listed_at_once():
 
 
 def test_an_error_in_a_tagged_table_is_named_without_the_tag():
-    with pytest.raises(ConfigError, match=r"^field: times must start at 0"):  # not field.uniform
+    with pytest.raises(ConfigError, match=r"^field\.times: must start at 0"):  # no .uniform
         load_scenario("msr1-uturn", **{"field.times": [1.0, 3.0]})

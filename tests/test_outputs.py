@@ -17,6 +17,7 @@ import mtbsim
 from mtbsim.app import cli
 from mtbsim.app import result as res
 from mtbsim.app.cli import main
+from mtbsim.model.arm_params import StepReference
 
 SHORT = ["--duration", "0.01", "--no-figures"]
 
@@ -416,7 +417,7 @@ def test_a_table_override_merges_into_the_table():
     sc = mtbsim.load_scenario("paper-i", **{"control.reference.amplitude": 0.2,
                                             "control.reference": {"kind": "step",
                                                                   "value": 0.1}})
-    assert sc.control.reference == type(preset.control.reference)(kind="step", value=0.1)
+    assert sc.control.reference == StepReference(kind="step", value=0.1)
 
 
 def test_simulate_accepts_a_preset_name_or_a_path(tmp_path):

@@ -64,9 +64,9 @@ def test_every_dimension_has_a_consistent_si_unit():
 
 
 def test_units_reach_the_records():
-    sc = load_scenario("msr1-wall", **{"swimmer.tail_rate": "130 Hz",
-                                       "fluid.viscosity": "1 cP",
-                                       "arm.motor.speed_constant": "121 rpm/V"})
+    sc = load_scenario("paper-i", **{"swimmer.tail_rate": "130 Hz",
+                                     "fluid.viscosity": "1 cP",
+                                     "arm.motor.speed_constant": "121 rpm/V"})
     assert sc.swimmer.tail_rate == pytest.approx(816.814, rel=1e-5)
     assert sc.fluid.viscosity == pytest.approx(1e-3)
     assert sc.arm.motor.speed_constant == pytest.approx(121 / 60)
