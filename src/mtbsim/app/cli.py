@@ -75,8 +75,9 @@ def _run_one(scenario, out: Path, figures: bool) -> str:
     finally:
         shutil.rmtree(scratch, ignore_errors=True)
     m = result.metrics
+    lost = f" (lost: {m['message']})" if m.get("status") == "lost" else ""
     return (f"{scenario.name}: {m['simulated_time_s']:.3g} s simulated in "
-            f"{m['wall_time_s']:.3g} s -> {path}")
+            f"{m['wall_time_s']:.3g} s -> {path}{lost}")
 
 
 def _run(names, out: Path, assignments, duration, figures: bool, jobs: int) -> None:

@@ -110,7 +110,9 @@ def make_arm_consts(arm: Arm, control: Control, origin) -> ArmConsts:
         k_lim[j], b_lim[j] = limit_stiffness_damping(
             kind, lim.youngs_modulus, lim.poisson_ratio, arm.kappa, M_eff[j],
             lim.damping_ratio)
-    ref = reference_of(control.reference)
+    # path/target kinds: the guidance (simulate.rig) supplies the heading reference
+    ref = (reference_of(control.reference) if isinstance(control.reference, Reference)
+           else sine_reference(0.0, 0.0, 0.0, 0.0))
     ik = np.zeros(7)
     ppr_ik_coefficients(base, table, ik, np.zeros((4, 4)))
     # one-step maps for the full-length control steps: [joint, limit off/on]

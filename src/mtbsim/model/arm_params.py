@@ -4,12 +4,13 @@ Every default names its source (the paper, NOTES.md, the maxon catalogue) or say
 "estimate". SI units throughout.
 """
 
-from typing import Literal
+from typing import Annotated, Literal
 
-from pydantic import field_validator, model_validator
+from pydantic import Discriminator, Tag, field_validator, model_validator
 
 from mtbsim.control.cascade import GAIN_NAMES, PAPER_GAINS_I, PAPER_GAINS_II
 from mtbsim.model.field_params import Magnet
+from mtbsim.model.guidance_params import PathReference, TargetReference
 from mtbsim.model.records import Quantity, Record
 
 GAIN_SETS = {"paper-i": PAPER_GAINS_I, "paper-ii": PAPER_GAINS_II}
@@ -178,11 +179,27 @@ class Reference(Record):
         return self
 
 
+# --- rig reference kinds (path, target; docs/rig.md) -------------------------------
+def _reference_tag(value) -> str:
+    kind = value.get("kind", "sine") if isinstance(value, dict) else value.kind
+    return kind if kind in ("path", "target") else "time"
+
+
+AnyReference = Annotated[
+    Annotated[Reference, Tag("time")] | Annotated[PathReference, Tag("path")]
+    | Annotated[TargetReference, Tag("target")],
+    Discriminator(_reference_tag),
+]
+"""A heading reference: a function of time (``Reference``) or guidance on a path or
+a target (``mtbsim.model.guidance_params``)."""
+# ------------------------------------------------------------------------------------
+
+
 class Control(Record):
     """Controllers and PWM drive, eqs. (13)-(17)."""
 
     gains: Gains
-    reference: Reference = Reference()
+    reference: AnyReference = Reference()
     pwm_frequency: Quantity("frequency", gt=0) = 5000.0
     """Carrier frequency f_PWM, Hz (paper: 5 kHz)."""
     supply_voltage: Quantity("voltage", gt=0) = 48.0

@@ -7,6 +7,7 @@ from pydantic import model_validator
 from mtbsim.model.arm_params import Arm, Control
 from mtbsim.model.field_params import FieldSource, NoField
 from mtbsim.model.records import Quantity, Record, Vector3
+from mtbsim.model.rig_params import Noise, Sensing
 from mtbsim.model.swimmer_params import Fluid, Swimmer, Wall
 
 
@@ -36,7 +37,8 @@ class Simulation(Record):
     output_interval: Quantity("time", gt=0) = 1e-3
     """Sampling interval of the stored time series, s (rounded to whole steps)."""
     seed: int = 0
-    """Seed recorded with the result (the model is deterministic)."""
+    """Seed of the thermal noise and the camera's noise (recorded with the result);
+    unused by the deterministic model."""
 
     @model_validator(mode="after")
     def _check(self):
@@ -66,9 +68,12 @@ class Scenario(Record):
     simulation: Simulation = Simulation()
     arm: Arm = Arm()
     control: Control | None = None
+    noise: Noise = Noise()
+    sensing: Sensing = Sensing()
 
     @model_validator(mode="after")
     def _check(self):
+        self._check_rig()
         if self.mode == "closed-loop":
             if self.control is None:
                 raise ValueError("control: a closed-loop scenario needs a [control] table")
@@ -80,3 +85,14 @@ class Scenario(Record):
                 raise ValueError("simulation.dt must be a whole multiple of "
                                  "control.sample_time")
         return self
+
+    def _check_rig(self):
+        fov = self.sensing.field_of_view
+        if fov is not None:
+            x, y = self.initial.position[0], self.initial.position[1]
+            if not (fov[0] < x < fov[1] and fov[2] < y < fov[3]):
+                raise ValueError("sensing.field_of_view: does not contain the start "
+                                 f"({x:g}, {y:g}) m")
+        if self.mode != "closed-loop" and (self.sensing.camera or fov is not None):
+            raise ValueError("sensing: a camera (estimator other than truth, or a "
+                             "field_of_view) needs mode = \"closed-loop\"")

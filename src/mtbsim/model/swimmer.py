@@ -97,6 +97,27 @@ def make_workspace(P: SwimmerConsts) -> Workspace:
 
 
 @njit(cache=True, error_model="numpy", inline="always")
+def swimmer_resistance(r, q, phase, P, W):
+    """Resistance of the whole cell (head + tail, wall included) into ``W.K``.
+
+    ``W.K`` (6, 6) maps ``[U; Omega]`` (lab, about the head centre) to the wrench the
+    body exerts on the fluid, SI; also leaves ``W.R`` (body -> lab), the tail's
+    propulsive wrench ``W.prop`` and its sample points ``W.points`` set. The one
+    assembly used by :func:`swimmer_velocity` and by the thermal noise.
+    """
+    R = W.R
+    quat_to_matrix(q, R)
+    height = r[2] - P.z_wall
+    head_resistance_lab(P.a, P.b, P.r_eq, P.mu, R, height, P.wall, W.K)
+    tail_resistance_lab(r, R, phase, P.helix_radius, P.pitch, P.tail_length,
+                        P.filament_radius, P.a, P.chirality, P.tail_rate, P.n_segments,
+                        P.mu, P.wall, P.z_wall, P.rft_model, W.Kt, W.prop, W.points)
+    for i in range(6):
+        for j in range(6):
+            W.K[i, j] += W.Kt[i, j]
+
+
+@njit(cache=True, error_model="numpy", inline="always")
 def swimmer_velocity(r, q, phase, B, G, P, W, h_implicit, v):
     """Rigid-body velocity of the force- and torque-free swimmer (paper eq. 1).
 
@@ -134,16 +155,9 @@ def swimmer_velocity(r, q, phase, B, G, P, W, h_implicit, v):
     ``F_contact`` the penalty springs (eq. 7). Torques are about the head centre.
     """
     R = W.R
-    quat_to_matrix(q, R)
-    height = r[2] - P.z_wall
-    head_resistance_lab(P.a, P.b, P.r_eq, P.mu, R, height, P.wall, W.K)
-    tail_resistance_lab(r, R, phase, P.helix_radius, P.pitch, P.tail_length,
-                        P.filament_radius, P.a, P.chirality, P.tail_rate, P.n_segments,
-                        P.mu, P.wall, P.z_wall, P.rft_model, W.Kt, W.prop, W.points)
+    swimmer_resistance(r, q, phase, P, W)
     for i in range(6):
         W.F[i] = W.prop[i]
-        for j in range(6):
-            W.K[i, j] += W.Kt[i, j]
     # magnetic force and torque on the moment along body +x (eq. 4)
     for i in range(3):
         W.m[i] = P.moment * R[i, 0]

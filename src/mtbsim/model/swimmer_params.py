@@ -17,6 +17,9 @@ class Fluid(Record):
     """Dynamic viscosity, Pa s. Water at 20 °C (NOTES; CRC Handbook)."""
     density: Quantity("density", gt=0) = 998.2
     """Density, kg/m^3. Water at 20 °C (NOTES; CRC Handbook)."""
+    temperature: Quantity("temperature", gt=0) = 293.15
+    """Temperature of the thermal noise, K: 20 °C, the temperature at which the
+    viscosity and density defaults are tabulated (CRC Handbook)."""
 
 
 class Swimmer(Record):
@@ -39,8 +42,9 @@ class Swimmer(Record):
     """Axial length of the flagellum, m."""
     filament_radius: Quantity("length", gt=0)
     """Radius of the flagellar filament, m."""
-    tail_rate: Quantity("angular_rate", gt=0)
-    """Rotation rate of the flagellum relative to the body, rad/s (magnitude)."""
+    tail_rate: Quantity("angular_rate", ge=0)
+    """Rotation rate of the flagellum relative to the body, rad/s (magnitude); 0 is a
+    stopped motor (a dead or non-motile cell)."""
     chirality: Literal[-1, 1] = 1
     """Handedness chi of the helix centreline: +1 left-handed (the normal form of
     bacterial flagella), -1 right-handed."""

@@ -36,6 +36,7 @@ _BASE = {
     "g cm2": ("moment_of_inertia", 1e-7),
     "kg m2": ("moment_of_inertia", 1.0),
     "Pa": ("pressure", 1.0),
+    "K": ("temperature", 1.0),
 }
 
 _NUMBER = r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?"

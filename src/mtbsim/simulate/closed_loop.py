@@ -31,6 +31,13 @@ from mtbsim.physics.dh import forward_kinematics, ppr_ik_apply
 from mtbsim.physics.joint_limits import limit_penalty, limit_penalty_angle
 from mtbsim.physics.linalg import wrap_angle
 from mtbsim.physics.motor import joint_propagate, joint_propagate_mapped
+from mtbsim.simulate.rig import (
+    GUIDE_TIME,
+    rig_heading,
+    rig_monitor,
+    rig_pose,
+    rig_record,
+)
 from mtbsim.simulate.swimmer_step import (
     N_STATE,
     body_yaw,
@@ -38,6 +45,7 @@ from mtbsim.simulate.swimmer_step import (
     swimmer_rhs,
     yaw_rate,
 )
+from mtbsim.simulate.thermal import thermal_kick
 
 N_METRICS = 23
 """Accumulators: [0:2] max |e_x|, |e_y|; [2:4] sum e_x^2, e_y^2; [4] max |e_theta|;
@@ -176,7 +184,8 @@ def _accumulate(acc, ex, ey, eth):
 
 
 @njit(cache=True, error_model="numpy")
-def advance(S, n_steps, every, H, m, phase0, spec, spec_end, P, W, A, out):
+def advance(S, n_steps, every, H, m, phase0, spec, spec_end, P, W, A, N, NW, R, RS, out,
+            rig_out):
     """Advance the closed loop until ``n_steps`` swimmer steps or ``out`` is full.
 
     Parameters
@@ -197,8 +206,15 @@ def advance(S, n_steps, every, H, m, phase0, spec, spec_end, P, W, A, out):
         Magnet field specs (mid- and end-of-step poses), updated in place.
     P, W, A
         Swimmer constants, workspace and arm constants.
+    N, NW
+        Thermal-noise constants and scratch (``mtbsim.simulate.thermal``).
+    R, RS
+        Rig constants and state: camera, estimator, guidance, field of view
+        (``mtbsim.simulate.rig``).
     out : tuple of ndarray
         Output rows to fill, in the order of ``simulate.runs.CLOSED_LOOP_SERIES``.
+    rig_out : tuple of ndarray
+        Output rows of ``simulate.runs.RIG_SERIES``.
 
     Returns
     -------
@@ -224,15 +240,33 @@ def advance(S, n_steps, every, H, m, phase0, spec, spec_end, P, W, A, out):
         for i in range(3):
             q_start[i] = joints[i, 0]
         _magnet_pose(A, q_start, T, spec.centre, spec.R_mag)
-        swimmer_rhs(t0, y, phase0, spec, P, W, B, G, H, v, k4[0])
-        ref = reference_eval(A.ref_kind, A.ref_params, t0)
+        n_contact = swimmer_rhs(t0, y, phase0, spec, P, W, B, G, H, v, k4[0])
+        have_chol = False
+        if N.enabled:  # the step's start configuration for the thermal increment
+            for i in range(N_STATE):
+                NW.yt[i] = y[i]
+            have_chol = n_contact == 0
+            if have_chol:
+                for i in range(6):
+                    for j in range(i + 1):
+                        NW.L0[i, j] = W.chol[i, j]
+        if not R.camera_on:
+            RS.pose[0], RS.pose[1], RS.pose[2] = y[0], y[1], S.yaw[0]
+        if R.guide == GUIDE_TIME:
+            ref = reference_eval(A.ref_kind, A.ref_params, t0)
+        else:
+            ref = rig_heading(R, RS, RS.pose[0], RS.pose[1], RS.pose[2])
         if step % every == 0:
             if rows == capacity:
                 return rows, False
             _record(rows, t0, ref, S, spec, B, out)
+            rig_record(rows, RS, rig_out)
             rows += 1
         if step > 0:
             _accumulate(acc, y[0] - spec.centre[0], y[1] - spec.centre[1], ref - S.yaw[0])
+            if not rig_monitor(R, RS, t0, y[0], y[1], S.yaw[0]):
+                acc[19] = step * H  # lost: the run ends here
+                return rows, True
         if step == n_steps:
             acc[19] = n_steps * H
             return rows, True
@@ -242,9 +276,15 @@ def advance(S, n_steps, every, H, m, phase0, spec, spec_end, P, W, A, out):
         for sub in range(m):
             dt_sub = sub * h
             t = t0 + dt_sub
-            ppr_ik_apply(A.ik, y[0] + v[0] * dt_sub, y[1] + v[1] * dt_sub,
-                         yaw + yaw_dot * dt_sub, q_target)
-            ref_t = reference_eval(A.ref_kind, A.ref_params, t)
+            xs, ys, ths = y[0] + v[0] * dt_sub, y[1] + v[1] * dt_sub, yaw + yaw_dot * dt_sub
+            if R.camera_on:  # the controllers see the camera's estimate
+                rig_pose(R, RS, step * m + sub, xs, ys, ths, joints[2, 0])
+                xs, ys, ths = RS.pose[0], RS.pose[1], RS.pose[2]
+            ppr_ik_apply(A.ik, xs, ys, ths, q_target)
+            if R.guide == GUIDE_TIME:
+                ref_t = reference_eval(A.ref_kind, A.ref_params, t)
+            else:
+                ref_t = ref
             S.tau[0] = pid_step(S.pid_y, q_target[0] - joints[0, 0], h, A.gains[7],
                                 A.gains[8], A.gains[10], A.T_f)
             S.tau[1] = pid_step(S.pid_x, q_target[1] - joints[1, 0], h, A.gains[5],
@@ -261,5 +301,7 @@ def advance(S, n_steps, every, H, m, phase0, spec, spec_end, P, W, A, out):
         _magnet_pose(A, joints[:, 0], T, spec_end.centre, spec_end.R_mag)
         previous = body_yaw(y[3:7])
         rk4_finish(t0, y, H, phase0, spec, spec_end, P, W, B, G, v, k4, ytmp)
+        if N.enabled:
+            thermal_kick(y, H, step, phase0 + P.tail_rate * t0, P, N, NW, have_chol)
         S.yaw[0] = yaw + wrap_angle(body_yaw(y[3:7]) - previous)
         S.step[0] = step + 1

@@ -7,6 +7,8 @@ from mtbsim.model.field import MAGNET, FieldSpec
 from mtbsim.model.scenario import Scenario
 from mtbsim.model.swimmer import make_consts, make_workspace
 from mtbsim.physics.dh import ppr_inverse_kinematics
+from mtbsim.simulate.closed_loop import _magnet_pose
+from mtbsim.simulate.rig import alignment_rate, make_rig
 
 JOINTS = ("d1", "d2", "theta3")
 
@@ -28,6 +30,20 @@ def setup(scenario: Scenario):
                   dimension=A.dimension, magnetization=A.magnetization)
         for _ in range(2))
     return P, W, A, joints, specs
+
+
+def setup_rig(scenario: Scenario, P, W, A, joints, y0):
+    """Rig constants and state (camera, estimator, guidance) of a closed-loop run.
+
+    The Kalman filter's alignment rate is measured on the compiled swimmer at the
+    start, with the magnet at its initial pose.
+    """
+    k_align = 0.0
+    if scenario.sensing.estimator == "kalman":
+        spec = setup(scenario)[4][0]
+        _magnet_pose(A, joints[:, 0].copy(), np.zeros((4, 4)), spec.centre, spec.R_mag)
+        k_align = alignment_rate(scenario, P, W, A, spec, y0, scenario.initial.tail_phase)
+    return make_rig(scenario, scenario.control.sample_time, k_align)
 
 
 def metrics(acc: np.ndarray) -> dict:

@@ -15,6 +15,8 @@ from mtbsim.model.scenario import Scenario
 from mtbsim.model.swimmer import make_consts, make_workspace
 from mtbsim.simulate import closed_loop, closed_loop_sim, swimmer_run
 from mtbsim.simulate.orientation import quaternion_from_ypr
+from mtbsim.simulate.rig import rig_metrics
+from mtbsim.simulate.thermal import make_noise
 
 
 class SimulationError(RuntimeError):
@@ -32,10 +34,10 @@ class Series(NamedTuple):
 
 
 COORDS = {"xyz": ["x", "y", "z"], "wxyz": ["w", "x", "y", "z"],
-          "joint": ["d1", "d2", "theta3"]}
+          "joint": ["d1", "d2", "theta3"], "xy": ["x", "y"]}
 """Labels of the non-time dimensions."""
 
-_SIZES = {"xyz": 3, "wxyz": 4, "joint": 3}
+_SIZES = {"xyz": 3, "wxyz": 4, "joint": 3, "xy": 2}
 
 TIME = Series("time", (), float, "s", "time")
 _POS = Series("swimmer_position", ("xyz",), float, "m", "head centre, lab frame")
@@ -72,6 +74,14 @@ CLOSED_LOOP_SERIES = (
     Series("control_output", ("joint",), float, "1", "controller output tau (eqs. 13-16)"),
 )
 """Series of a closed-loop run, in the order the kernel fills them."""
+
+RIG_SERIES = (
+    Series("estimated_position", ("xy",), float, "m",
+           "horizontal head position the controllers read (the estimate)"),
+    Series("estimated_yaw", (), float, "rad",
+           "heading the controllers read (the estimate), unwrapped"),
+)
+"""Series of the rig (camera and estimator) appended to a closed-loop run's."""
 
 
 def step_counts(duration: float, dt: float, interval: float) -> tuple[int, int]:
@@ -152,20 +162,28 @@ class Run:
         y0 = np.concatenate([np.array(init.position, float),
                              quaternion_from_ypr(init.yaw, init.pitch, init.roll)])
         if scenario.mode == "closed-loop":
-            self.series = CLOSED_LOOP_SERIES
+            self.series = CLOSED_LOOP_SERIES + RIG_SERIES
             P, W, A, joints0, specs = closed_loop_sim.setup(scenario)
             self.state = state = closed_loop.init_state(y0, joints0)
             m = round(sim.dt / scenario.control.sample_time)
-            args = (self.n_steps, self.every, sim.dt, m, init.tail_phase, *specs, P, W, A)
-            self._advance = lambda out: closed_loop.advance(state, *args, out)
-            self._metrics = lambda: closed_loop_sim.metrics(state.acc)
+            N, NW = make_noise(scenario, P)
+            R, RS = closed_loop_sim.setup_rig(scenario, P, W, A, joints0, y0)
+            self.rig_state = RS
+            args = (self.n_steps, self.every, sim.dt, m, init.tail_phase, *specs, P, W, A,
+                    N, NW, R, RS)
+            n_cl = len(CLOSED_LOOP_SERIES)
+            self._advance = lambda out: closed_loop.advance(state, *args, out[:n_cl],
+                                                            out[n_cl:])
+            self._metrics = lambda: {**closed_loop_sim.metrics(state.acc),
+                                     **rig_metrics(scenario, R, RS)}
         else:
             self.series = SWIMMER_SERIES
             P = make_consts(scenario.swimmer, scenario.fluid, scenario.wall)
             W = make_workspace(P)
             spec = make_field_spec(scenario.field)
             self.state = state = swimmer_run.init_state(y0)
-            args = (self.n_steps, self.every, sim.dt, init.tail_phase, spec, P, W)
+            N, NW = make_noise(scenario, P)
+            args = (self.n_steps, self.every, sim.dt, init.tail_phase, spec, P, W, N, NW)
             self._advance = lambda out: swimmer_run.advance(state, *args, out)
             summary = _SwimmerMetrics()
             self._summary = summary

@@ -12,6 +12,7 @@ from mtbsim.simulate.swimmer_step import (
     rk4_step,
     swimmer_rhs,
 )
+from mtbsim.simulate.thermal import thermal_kick
 
 
 class SwimmerState(NamedTuple):
@@ -58,13 +59,14 @@ def _record(row, t, S, phase0, spec, P, W, B, G, v, dy, out):
 
 
 @njit(cache=True)
-def advance(S, n_steps, every, dt, phase0, spec, P, W, out):
+def advance(S, n_steps, every, dt, phase0, spec, P, W, N, NW, out):
     """Advance a swimmer run until ``n_steps`` RK4 steps or ``out`` is full.
 
     ``out`` is a tuple of series (time, position, quaternion, yaw, field, velocity,
     angular velocity, gap, contacts); a row is stored every ``every`` steps. The yaw is
-    unwrapped at every step. Returns ``(rows written, done)``; call again with fresh
-    ``out`` to continue.
+    unwrapped at every step. With ``N.enabled`` each step ends with the thermal
+    increment (:func:`~mtbsim.simulate.thermal.thermal_kick`, scratch ``NW``).
+    Returns ``(rows written, done)``; call again with fresh ``out`` to continue.
     """
     capacity = out[0].shape[0]
     y = S.y
@@ -81,6 +83,11 @@ def advance(S, n_steps, every, dt, phase0, spec, P, W, out):
         if step == n_steps:
             return rows, True
         previous = body_yaw(y[3:7])
+        if N.enabled:
+            for i in range(N_STATE):
+                NW.yt[i] = y[i]
         rk4_step(step * dt, y, dt, phase0, spec, P, W, B, G, v, k, ytmp)
+        if N.enabled:
+            thermal_kick(y, dt, step, phase0 + P.tail_rate * (step * dt), P, N, NW, False)
         S.yaw[0] += wrap_angle(body_yaw(y[3:7]) - previous)
         S.step[0] = step + 1

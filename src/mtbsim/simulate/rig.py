@@ -1,0 +1,227 @@
+"""The rig in the closed loop: camera, estimator, field of view and guidance.
+
+``make_rig`` packs the scenario's ``sensing`` and path/target reference into
+:class:`Rig` and its explicit state :class:`RigState`; the compiled helpers are called
+by :func:`mtbsim.simulate.closed_loop.advance`: ``rig_pose`` gives the pose the
+controllers read at a control sample, ``rig_heading`` the guidance heading reference,
+``rig_monitor`` the field of view and the metrics against the truth.
+"""
+
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+
+from mtbsim.control.estimator import (
+    EST_KALMAN,
+    EST_LAST_FRAME,
+    EST_TRUTH,
+    Camera,
+    camera_init,
+    camera_step,
+)
+from mtbsim.control.guidance import (
+    G_COMPLETE,
+    G_CROSS,
+    G_PROGRESS,
+    los_heading,
+    path_project,
+    target_heading,
+)
+from mtbsim.model.guidance_params import PathReference, TargetReference, path_polyline
+from mtbsim.model.scenario import Scenario
+from mtbsim.simulate.orientation import quaternion_from_ypr
+from mtbsim.simulate.swimmer_step import swimmer_rhs
+
+GUIDE_TIME = 0
+GUIDE_PATH = 1
+GUIDE_TARGET = 2
+
+ESTIMATORS = {"truth": EST_TRUTH, "last-frame": EST_LAST_FRAME, "kalman": EST_KALMAN}
+
+N_RIG = 16
+"""Rig accumulators: [0] swimmer steps monitored; [1:3] sum of squared position
+estimation errors x, y; [3] of the heading estimation error; [4] lost (0/1); [5] time lost, s;
+[6] sum of squared true cross-track error; [7] its max; [8] time complete, s (-1:
+not); [9] true progress, m; [10] time of arrival at the target, s (-1: not);
+[11] max distance from the target after arrival, m; [12] final distance to the end
+or target, m; [13] frames delivered."""
+
+
+class Rig(NamedTuple):
+    """Constants of the rig for the compiled loop."""
+
+    camera_on: bool
+    C: Camera
+    fov_on: bool
+    fov: np.ndarray
+    guide: int
+    points: np.ndarray
+    arc: np.ndarray
+    look_ahead: float
+    arrival: float
+    target: np.ndarray
+
+
+class RigState(NamedTuple):
+    """Explicit rig state: camera/estimator, guidance (on the estimate), monitor (on
+    the truth), accumulators ``acc`` (``N_RIG``,), scratch ``pose`` (3,), ``tmp`` (2,)."""
+
+    cam: tuple
+    guide: np.ndarray
+    monitor: np.ndarray
+    acc: np.ndarray
+    pose: np.ndarray
+    tmp: np.ndarray
+
+
+def alignment_rate(scenario: Scenario, P, W, A, spec, y0, phase0) -> float:
+    """Rate 1/tau (1/s) at which the cell's yaw relaxes to the magnet's at the start.
+
+    A central difference of the yaw rate in the cell's yaw (magnet fixed), evaluated
+    with the compiled swimmer (the Kalman filter's heading model).
+    """
+    init = scenario.initial
+    rates = []
+    B, G, v, dy = np.zeros(3), np.zeros((3, 3)), np.zeros(6), np.zeros(7)
+    d = 1e-3
+    for s in (-d, d):
+        y = np.array(y0, float)
+        y[3:7] = quaternion_from_ypr(init.yaw + s, init.pitch, init.roll)
+        swimmer_rhs(0.0, y, phase0, spec, P, W, B, G, 0.0, v, dy)
+        rates.append(v[5])
+    k = -(rates[1] - rates[0]) / (2 * d)
+    return max(k, 0.0)
+
+
+def make_rig(scenario: Scenario, h: float, k_align: float):
+    """Rig constants and state; ``h`` control sample time (s), ``k_align`` (1/s)."""
+    sen = scenario.sensing
+    init = scenario.initial
+    x0, y0 = init.position[0], init.position[1]
+    kind = ESTIMATORS[sen.estimator]
+    C = Camera(kind=kind, h=h, frame_period=1.0 / sen.frame_rate, exposure=sen.exposure,
+               latency=sen.latency, sigma_p=sen.position_noise,
+               sigma_th=sen.orientation_noise, q_a=sen.kalman_acceleration_psd,
+               q_th=sen.kalman_heading_psd, decay=float(np.exp(-k_align * h)),
+               seed=np.uint64(scenario.simulation.seed % 2**64))
+    cam = camera_init(C, x0, y0, init.yaw, sigma_v0=30e-6)
+    ref = scenario.control.reference
+    points, arc, target = np.zeros((2, 2)), np.array([0.0, 1.0]), np.zeros(2)
+    guide, look, arrival = GUIDE_TIME, 1.0, 1.0
+    if isinstance(ref, PathReference):
+        guide, look, arrival = GUIDE_PATH, ref.look_ahead, ref.arrival_radius
+        points, arc = path_polyline(ref)
+    elif isinstance(ref, TargetReference):
+        guide, arrival = GUIDE_TARGET, ref.arrival_radius
+        target = np.array(ref.target, float)
+    fov = np.array(sen.field_of_view if sen.field_of_view is not None else (0, 0, 0, 0),
+                   float)
+    R = Rig(camera_on=kind != EST_TRUTH, C=C, fov_on=sen.field_of_view is not None,
+            fov=fov, guide=guide, points=points, arc=arc, look_ahead=look,
+            arrival=arrival, target=target)
+    acc = np.zeros(N_RIG)
+    acc[8] = acc[10] = -1.0
+    S = RigState(cam=cam, guide=np.zeros(6), monitor=np.zeros(6), acc=acc,
+                 pose=np.array([x0, y0, init.yaw], float), tmp=np.zeros(2))
+    return R, S
+
+
+@njit(cache=True, error_model="numpy")
+def rig_pose(R, S, n, x, y, yaw, magnet_yaw):
+    """The pose ``S.pose`` the controllers read at control sample ``n`` given the true
+    ``(x, y, yaw)`` there; the camera and estimator advance by one sample."""
+    if R.camera_on:
+        camera_step(R.C, S.cam, n, x, y, yaw, magnet_yaw)
+        for i in range(3):
+            S.pose[i] = S.cam.est[i]
+    else:
+        S.pose[0], S.pose[1], S.pose[2] = x, y, yaw
+
+
+@njit(cache=True, error_model="numpy")
+def rig_heading(R, S, x, y, yaw):
+    """Guidance heading reference (rad) from the pose the controllers read."""
+    if R.guide == GUIDE_PATH:
+        return los_heading(R.points, R.arc, x, y, yaw, R.look_ahead, R.arrival, S.guide,
+                           S.tmp)
+    return target_heading(R.target[0], R.target[1], x, y, yaw)
+
+
+@njit(cache=True, error_model="numpy")
+def rig_monitor(R, S, t, x, y, yaw):
+    """Field of view and metrics against the truth at a swimmer step; returns False
+    when the cell has left the field of view (the run ends, status "lost")."""
+    acc = S.acc
+    if R.fov_on and not (R.fov[0] <= x <= R.fov[1] and R.fov[2] <= y <= R.fov[3]):
+        acc[4] = 1.0
+        acc[5] = t
+        return False
+    acc[0] += 1.0
+    if R.camera_on:
+        acc[1] += (S.pose[0] - x) ** 2
+        acc[2] += (S.pose[1] - y) ** 2
+        acc[3] += (S.pose[2] - yaw) ** 2
+        acc[13] = S.cam.count[0]
+    if R.guide == GUIDE_PATH:
+        path_project(R.points, R.arc, x, y, S.monitor, 2.0 * R.look_ahead + R.arrival)
+        acc[6] += S.monitor[G_CROSS] ** 2
+        acc[7] = max(acc[7], S.monitor[G_CROSS])
+        acc[9] = S.monitor[G_PROGRESS]
+        if acc[8] < 0.0 and S.guide[G_COMPLETE] != 0.0:
+            acc[8] = t
+        n = R.points.shape[0]
+        acc[12] = np.sqrt((x - R.points[n - 1, 0]) ** 2 + (y - R.points[n - 1, 1]) ** 2)
+    elif R.guide == GUIDE_TARGET:
+        d = np.sqrt((x - R.target[0]) ** 2 + (y - R.target[1]) ** 2)
+        if acc[10] < 0.0 and d <= R.arrival:
+            acc[10] = t
+        if acc[10] >= 0.0:
+            acc[11] = max(acc[11], d)
+        acc[12] = d
+    return True
+
+
+def rig_metrics(scenario: Scenario, R: Rig, S: RigState) -> dict:
+    """Metrics of the camera, the estimator and the guidance (SI units in the names);
+    none when the rig is off (no noise, the truth, no field of view, a time reference)."""
+    acc = S.acc
+    if not (R.camera_on or R.fov_on or R.guide != GUIDE_TIME or scenario.noise.thermal):
+        return {}  # today's loop: today's metrics
+    out = {"status": "lost" if acc[4] else "ok", "seed": scenario.simulation.seed,
+           "thermal_noise": scenario.noise.thermal,
+           "estimator": scenario.sensing.estimator}
+    if acc[4]:
+        out["lost_time_s"] = float(acc[5])
+        out["message"] = (f"the cell left the field of view at t = {acc[5]:.6g} s; the "
+                          "result is kept up to that moment")
+    if R.camera_on:
+        n = max(acc[0], 1.0)
+        out["estimation_error_rms_m"] = {"x": float(np.sqrt(acc[1] / n)),
+                                         "y": float(np.sqrt(acc[2] / n))}
+        out["heading_estimation_error_rms_rad"] = float(np.sqrt(acc[3] / n))
+        out["frames_delivered"] = int(acc[13])
+    if R.guide == GUIDE_PATH:
+        n = max(acc[0], 1.0)
+        out["path_length_m"] = float(R.arc[-1])
+        out["cross_track_error_rms_m"] = float(np.sqrt(acc[6] / n))
+        out["cross_track_error_max_m"] = float(acc[7])
+        out["path_progress"] = float(acc[9] / R.arc[-1])
+        out["path_complete"] = bool(acc[8] >= 0.0)
+        out["time_to_complete_s"] = float(acc[8]) if acc[8] >= 0.0 else None
+        out["final_distance_to_end_m"] = float(acc[12])
+    elif R.guide == GUIDE_TARGET:
+        out["target_reached"] = bool(acc[10] >= 0.0)
+        out["time_to_target_s"] = float(acc[10]) if acc[10] >= 0.0 else None
+        out["target_hold_diameter_m"] = float(2.0 * acc[11]) if acc[10] >= 0.0 else None
+        out["final_distance_to_target_m"] = float(acc[12])
+    return out
+
+
+@njit(cache=True, error_model="numpy")
+def rig_record(row, S, out):
+    """Store the pose the controllers read (the estimate) in the rig's output rows."""
+    pos, yaw = out
+    pos[row, 0] = S.pose[0]
+    pos[row, 1] = S.pose[1]
+    yaw[row] = S.pose[2]

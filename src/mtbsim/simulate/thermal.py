@@ -1,0 +1,118 @@
+"""Thermal noise of the whole cell, added after each deterministic swimmer step.
+
+Splitting: the deterministic RK4 step, then one Euler-Maruyama increment of the
+Brownian part with the resistance at the step's start (Ito), including the thermal
+drift ``kT div M`` sampled by a random finite difference (see
+:mod:`mtbsim.physics.brownian` and docs/rig.md). Weak order one in ``dt``.
+"""
+
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+
+from mtbsim.model.swimmer import make_workspace, swimmer_resistance
+from mtbsim.physics.brownian import (
+    BOLTZMANN,
+    brownian_displacement,
+    cholesky_lower,
+    cholesky_solve,
+    normal_deviates,
+    rotate_quaternion,
+)
+
+STREAM_THERMAL = 0
+STREAM_RFD = 1
+
+RFD_DELTA = 1e-4
+"""Relative size of the random finite difference (bias O(delta^2), cancellation
+O(1e-16 / delta)); the length scale is the head's semi-minor axis."""
+
+
+class NoiseConsts(NamedTuple):
+    """Thermal-noise constants: on/off, ``kT`` (J), seed, RFD step and length (m)."""
+
+    enabled: bool
+    kT: float
+    seed: np.uint64
+    delta: float
+    length: float
+
+
+class NoiseWork(NamedTuple):
+    """Scratch of the thermal increment (allocated once per run)."""
+
+    L0: np.ndarray
+    L1: np.ndarray
+    vec: np.ndarray
+    yt: np.ndarray
+    W: tuple
+
+
+def make_noise(scenario, P):
+    """Noise constants and scratch for a scenario and its swimmer constants ``P``."""
+    N = NoiseConsts(enabled=bool(scenario.noise.thermal),
+                    kT=BOLTZMANN * scenario.fluid.temperature,
+                    seed=np.uint64(scenario.simulation.seed % 2**64),
+                    delta=RFD_DELTA, length=P.b)
+    work = NoiseWork(L0=np.zeros((6, 6)), L1=np.zeros((6, 6)), vec=np.zeros((6, 6)),
+                     yt=np.zeros(7), W=make_workspace(P))
+    return N, work
+
+
+@njit(cache=True, error_model="numpy")
+def thermal_kick(y, dt, step, phase, P, N, NW, have_L0):
+    """Add the thermal increment of swimmer step ``step`` to ``y = [r, q]`` in place.
+
+    Parameters
+    ----------
+    y : ndarray (7,)
+        State after the deterministic step; the increment uses the configuration
+        ``NW.yt`` (the state at the step's start, set by the caller).
+    dt : float
+        Step, s.
+    step : int
+        Swimmer-step number (with the seed, it selects the deviates).
+    phase : float
+        Tail phase at the step's start, rad.
+    P : SwimmerConsts
+    N : NoiseConsts
+    NW : NoiseWork
+        ``NW.yt`` holds the step's initial state; with ``have_L0`` ``NW.L0`` holds
+        the Cholesky factor of its resistance (the first RK4 stage's), else it is
+        computed here.
+
+    Notes
+    -----
+    ``dX = sqrt(2 kT dt) L^-T xi + dt kT (M(X + delta D w) - M(X)) D^-1 w / delta``,
+    ``xi, w ~ N(0, I_6)``, ``D = diag(l, l, l, 1, 1, 1)``; the rotation part turns
+    the quaternion by the lab-frame rotation vector.
+    """
+    W = NW.W
+    xi, w, b, m0, m1, dx = (NW.vec[0], NW.vec[1], NW.vec[2], NW.vec[3], NW.vec[4],
+                            NW.vec[5])
+    yt = NW.yt
+    if not have_L0:
+        swimmer_resistance(yt[0:3], yt[3:7], phase, P, W)
+        cholesky_lower(W.K, NW.L0)
+    normal_deviates(N.seed, 0, step, xi)
+    normal_deviates(N.seed, 1, step, w)
+    brownian_displacement(NW.L0, N.kT, dt, xi, dx)
+    for i in range(3):
+        b[i] = w[i] / N.length
+        b[3 + i] = w[3 + i]
+    cholesky_solve(NW.L0, b, m0)
+    # perturbed configuration X + delta D w
+    for i in range(3):
+        yt[i] += N.delta * N.length * w[i]
+        m1[i] = N.delta * w[3 + i]
+    rotate_quaternion(yt[3:7], m1[0:3])
+    swimmer_resistance(yt[0:3], yt[3:7], phase, P, W)
+    cholesky_lower(W.K, NW.L1)
+    cholesky_solve(NW.L1, b, m1)
+    c = dt * N.kT / N.delta
+    for i in range(6):
+        dx[i] += c * (m1[i] - m0[i])
+    for i in range(3):
+        y[i] += dx[i]
+    rotate_quaternion(y[3:7], dx[3:6])
