@@ -77,6 +77,10 @@ class Result:
             (tmp / "scenario.toml").write_text(scenario_to_toml(self.scenario))
             if figures:
                 save_figures(self.series(), tmp)
+                if self.scenario.mode == "closed-loop":
+                    from mtbsim.app.rig_plots import rig_figure
+
+                    rig_figure(self.series(), self.scenario, tmp)
             if directory.exists():
                 shutil.rmtree(directory)
             tmp.rename(directory)

@@ -45,7 +45,9 @@ estimation errors x, y; [3] of the heading estimation error; [4] lost (0/1); [5]
 [6] sum of squared true cross-track error; [7] its max; [8] time complete, s (-1:
 not); [9] true progress, m; [10] time of arrival at the target, s (-1: not);
 [11] max distance from the target after arrival, m; [12] final distance to the end
-or target, m; [13] frames delivered."""
+or target, m; [13] frames delivered; [14] swimmer steps on the path (until complete).
+The cross-track error and the progress are measured against the truth until the path
+is complete."""
 
 
 class Rig(NamedTuple):
@@ -164,12 +166,15 @@ def rig_monitor(R, S, t, x, y, yaw):
         acc[3] += (S.pose[2] - yaw) ** 2
         acc[13] = S.cam.count[0]
     if R.guide == GUIDE_PATH:
-        path_project(R.points, R.arc, x, y, S.monitor, 2.0 * R.look_ahead + R.arrival)
-        acc[6] += S.monitor[G_CROSS] ** 2
-        acc[7] = max(acc[7], S.monitor[G_CROSS])
-        acc[9] = S.monitor[G_PROGRESS]
-        if acc[8] < 0.0 and S.guide[G_COMPLETE] != 0.0:
-            acc[8] = t
+        if acc[8] < 0.0:  # until the path is complete
+            path_project(R.points, R.arc, x, y, S.monitor, 2.0 * R.look_ahead + R.arrival)
+            acc[6] += S.monitor[G_CROSS] ** 2
+            acc[7] = max(acc[7], S.monitor[G_CROSS])
+            acc[9] = S.monitor[G_PROGRESS]
+            acc[14] += 1.0
+            if S.guide[G_COMPLETE] != 0.0:  # within the arrival radius of the end
+                acc[8] = t
+                acc[9] = R.arc[R.arc.shape[0] - 1]
         n = R.points.shape[0]
         acc[12] = np.sqrt((x - R.points[n - 1, 0]) ** 2 + (y - R.points[n - 1, 1]) ** 2)
     elif R.guide == GUIDE_TARGET:
@@ -202,7 +207,7 @@ def rig_metrics(scenario: Scenario, R: Rig, S: RigState) -> dict:
         out["heading_estimation_error_rms_rad"] = float(np.sqrt(acc[3] / n))
         out["frames_delivered"] = int(acc[13])
     if R.guide == GUIDE_PATH:
-        n = max(acc[0], 1.0)
+        n = max(acc[14], 1.0)
         out["path_length_m"] = float(R.arc[-1])
         out["cross_track_error_rms_m"] = float(np.sqrt(acc[6] / n))
         out["cross_track_error_max_m"] = float(acc[7])
