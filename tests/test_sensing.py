@@ -61,7 +61,7 @@ def test_last_frame_holds_the_exact_measurement_of_an_ideal_camera():
                    "sensing.position_noise": 0.0, "sensing.orientation_noise": 0.0,
                    "simulation.output_interval": "250 us"})
     t = s["time"]
-    assert m["frames_delivered"] == 19  # frames at k/40 s, k = 1..19, before the end
+    assert m["frames_delivered"] == 20  # frames at k/40 s, k = 1..20, up to the end
     for k in (5, 11, 17):
         i_frame = np.searchsorted(t, k / 40 - 1e-9)
         i_in = i_frame + 20  # 5 ms later: the same frame held
@@ -75,7 +75,7 @@ def test_last_frame_holds_the_exact_measurement_of_an_ideal_camera():
 def test_latency_and_frame_rate_set_the_number_of_frames():
     _, m = _run(**{"sensing.estimator": "last-frame", "sensing.frame_rate": "30 Hz",
                    "sensing.latency": "100 ms"})
-    assert m["frames_delivered"] == 11  # k/30 s + 0.1 s < 0.5 s: k = 1..11
+    assert m["frames_delivered"] == 12  # k/30 s + 0.1 s <= 0.5 s: k = 1..12
 
 
 def test_kalman_beats_last_frame_on_heading_at_30_fps():

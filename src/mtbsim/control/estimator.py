@@ -1,11 +1,12 @@
 """The camera and the state estimators the controllers see the cell through.
 
-Time is counted in control samples ``n`` (``t = n h``). Frame ``k >= 1`` is exposed
-over ``[k T_f - e, k T_f)``: its measurement is the mean of the sampled true head
-position and yaw over the exposure (the sample at ``k T_f`` when ``e = 0``), taken at
-``t_m = k T_f - e / 2``, with Gaussian noise (``sigma_p`` per coordinate, ``sigma_th``
-on the angle) and the axis reported up to its sign (a fair coin adds pi). It reaches
-the estimator at ``k T_f + latency``.
+Time is counted in camera samples ``n`` (``t = n h``; the closed loop samples at its
+swimmer step, the controllers hold the estimate over their control steps). Frame
+``k >= 1`` is exposed over ``[k T_f - e, k T_f)``: its measurement is the mean of the
+sampled true head position and yaw over the exposure (the sample at ``k T_f`` when
+``e = 0``), taken at ``t_m = k T_f - e / 2``, with Gaussian noise (``sigma_p`` per
+coordinate, ``sigma_th`` on the angle) and the axis reported up to its sign (a fair
+coin adds pi). It reaches the estimator at ``k T_f + latency``.
 
 Estimators (``kind``):
 
@@ -18,7 +19,7 @@ Estimators (``kind``):
   yaw a known input. Each measurement updates the filter at its own time ``t_m``
   (the state there is predicted from the previous update with the stored history of
   the magnet's yaw); the estimate is then predicted across the latency to the present,
-  and on at every control sample until the next frame arrives.
+  and on at every sample until the next frame arrives.
 
 The deviates come from :func:`mtbsim.physics.brownian.normal_deviates` (streams 2, 3),
 so a run is reproducible for a seed.
@@ -40,7 +41,7 @@ STREAM_CAMERA = 2
 
 
 class Camera(NamedTuple):
-    """Camera and estimator constants (SI; ``h`` the control sample time, s)."""
+    """Camera and estimator constants (SI; ``h`` the sampling step, s)."""
 
     kind: int
     h: float
@@ -156,9 +157,9 @@ def _kalman_update(C, S, n_m, zx, zy, zth, n_now):
     S.est[2], _ = _heading_predict(C, S, kf[4], 0.0, n_m, n_now)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def camera_step(C, S, n, x, y, yaw, magnet_yaw):
-    """One control sample ``n``: expose, deliver arrived frames, update the estimate.
+    """One sample ``n``: expose, deliver arrived frames, update the estimate.
 
     ``x, y, yaw`` is the true pose at the sample (m, rad, yaw unwrapped),
     ``magnet_yaw`` the magnet's yaw (rad). Afterwards ``S.est`` holds what the

@@ -250,7 +250,9 @@ def advance(S, n_steps, every, H, m, phase0, spec, spec_end, P, W, A, N, NW, R, 
                 for i in range(6):
                     for j in range(i + 1):
                         NW.L0[i, j] = W.chol[i, j]
-        if not R.camera_on:
+        if R.camera_on:  # the camera and the estimator run at the swimmer step
+            rig_pose(R, RS, step, y[0], y[1], S.yaw[0], joints[2, 0])
+        else:
             RS.pose[0], RS.pose[1], RS.pose[2] = y[0], y[1], S.yaw[0]
         if R.guide == GUIDE_TIME:
             ref = reference_eval(A.ref_kind, A.ref_params, t0)
@@ -278,7 +280,6 @@ def advance(S, n_steps, every, H, m, phase0, spec, spec_end, P, W, A, N, NW, R, 
             t = t0 + dt_sub
             xs, ys, ths = y[0] + v[0] * dt_sub, y[1] + v[1] * dt_sub, yaw + yaw_dot * dt_sub
             if R.camera_on:  # the controllers see the camera's estimate
-                rig_pose(R, RS, step * m + sub, xs, ys, ths, joints[2, 0])
                 xs, ys, ths = RS.pose[0], RS.pose[1], RS.pose[2]
             ppr_ik_apply(A.ik, xs, ys, ths, q_target)
             if R.guide == GUIDE_TIME:

@@ -43,7 +43,7 @@ def setup_rig(scenario: Scenario, P, W, A, joints, y0):
         spec = setup(scenario)[4][0]
         _magnet_pose(A, joints[:, 0].copy(), np.zeros((4, 4)), spec.centre, spec.R_mag)
         k_align = alignment_rate(scenario, P, W, A, spec, y0, scenario.initial.tail_phase)
-    return make_rig(scenario, scenario.control.sample_time, k_align)
+    return make_rig(scenario, scenario.simulation.dt, k_align)
 
 
 def metrics(acc: np.ndarray) -> dict:

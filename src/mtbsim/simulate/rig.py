@@ -3,7 +3,7 @@
 ``make_rig`` packs the scenario's ``sensing`` and path/target reference into
 :class:`Rig` and its explicit state :class:`RigState`; the compiled helpers are called
 by :func:`mtbsim.simulate.closed_loop.advance`: ``rig_pose`` gives the pose the
-controllers read at a control sample, ``rig_heading`` the guidance heading reference,
+controllers read (sampled at the swimmer step), ``rig_heading`` the guidance heading reference,
 ``rig_monitor`` the field of view and the metrics against the truth.
 """
 
@@ -67,13 +67,15 @@ class Rig(NamedTuple):
 
 class RigState(NamedTuple):
     """Explicit rig state: camera/estimator, guidance (on the estimate), monitor (on
-    the truth), accumulators ``acc`` (``N_RIG``,), scratch ``pose`` (3,), ``tmp`` (2,)."""
+    the truth), accumulators ``acc`` (``N_RIG``,), the pose the controllers read
+    ``pose`` (3,), the camera's next sample ``next`` (1,), scratch ``tmp`` (2,)."""
 
     cam: tuple
     guide: np.ndarray
     monitor: np.ndarray
     acc: np.ndarray
     pose: np.ndarray
+    next: np.ndarray
     tmp: np.ndarray
 
 
@@ -97,7 +99,8 @@ def alignment_rate(scenario: Scenario, P, W, A, spec, y0, phase0) -> float:
 
 
 def make_rig(scenario: Scenario, h: float, k_align: float):
-    """Rig constants and state; ``h`` control sample time (s), ``k_align`` (1/s)."""
+    """Rig constants and state; ``h`` the camera's sampling step (s; the closed loop
+    uses the swimmer step), ``k_align`` the alignment rate (1/s)."""
     sen = scenario.sensing
     init = scenario.initial
     x0, y0 = init.position[0], init.position[1]
@@ -125,16 +128,20 @@ def make_rig(scenario: Scenario, h: float, k_align: float):
     acc = np.zeros(N_RIG)
     acc[8] = acc[10] = -1.0
     S = RigState(cam=cam, guide=np.zeros(6), monitor=np.zeros(6), acc=acc,
-                 pose=np.array([x0, y0, init.yaw], float), tmp=np.zeros(2))
+                 pose=np.array([x0, y0, init.yaw], float), next=np.zeros(1, np.int64),
+                 tmp=np.zeros(2))
     return R, S
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def rig_pose(R, S, n, x, y, yaw, magnet_yaw):
-    """The pose ``S.pose`` the controllers read at control sample ``n`` given the true
-    ``(x, y, yaw)`` there; the camera and estimator advance by one sample."""
+    """The pose ``S.pose`` the controllers read from sample ``n`` on (the camera's
+    step ``R.C.h``), given the true ``(x, y, yaw)`` there and the magnet's yaw; the
+    camera and the estimator advance by one sample."""
     if R.camera_on:
-        camera_step(R.C, S.cam, n, x, y, yaw, magnet_yaw)
+        if n == S.next[0]:  # once per sample, also when a chunk resumes at this step
+            camera_step(R.C, S.cam, n, x, y, yaw, magnet_yaw)
+            S.next[0] = n + 1
         for i in range(3):
             S.pose[i] = S.cam.est[i]
     else:
