@@ -181,3 +181,28 @@ def test_noise_is_reproducible_and_off_by_default():
     assert not np.array_equal(a, c)
     off = sc.model_copy(update={"noise": sc.noise.model_copy(update={"thermal": False})})
     assert np.all(mtbsim.simulate(off).series()["swimmer_position"] == a[0])
+
+
+@pytest.mark.slow
+def test_weak_first_order_convergence_of_the_axis_correlation():
+    """<e(t) . e(0)> at t = 0.48 s against exp(-kT (M_yy + M_zz) t) for steps 0.16,
+    0.08, 0.04 s: the error shrinks linearly with the step (weak order one)."""
+    lag_t, errors = 0.48, []
+    steps = (0.16, 0.08, 0.04)
+    for dt in steps:
+        sc = _scenario(**{**SMALL, "wall.enabled": False, "simulation.duration": 16000.0,
+                          "simulation.dt": dt, "simulation.output_interval": dt,
+                          "initial.position": [0, 0, "50 um"]})
+        s = mtbsim.simulate(sc).series()
+        axis = _axis(s["swimmer_orientation"])
+        lag = round(lag_t / dt)
+        c = np.mean(np.sum(axis[lag:] * axis[:-lag], 1))
+        y0 = np.concatenate([s["swimmer_position"][0], s["swimmer_orientation"][0]])
+        R0 = np.array(_rot(s["swimmer_orientation"][0]))
+        Mb = R0.T @ _mobility(sc, y0)[3:, 3:] @ R0
+        rate = BOLTZMANN * sc.fluid.temperature * (Mb[1, 1] + Mb[2, 2])
+        errors.append(c - np.exp(-rate * lag_t))
+    slope, intercept = np.polyfit(steps, errors, 1)
+    assert errors[0] < errors[2] - 0.004  # statistical error ~0.002 each
+    assert abs(intercept) < 0.003 and abs(errors[2]) < 0.006
+    assert slope < 0.0

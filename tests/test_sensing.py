@@ -108,6 +108,13 @@ def test_bad_rig_values_name_the_key(key, value):
         mtbsim.load_scenario("paper-i", **{key: value})
 
 
+def test_frame_rate_above_the_sampling_rate_is_rejected():
+    with pytest.raises(ConfigError, match=r"sensing\.frame_rate"):
+        mtbsim.load_scenario("paper-i", **{"sensing.estimator": "kalman",
+                                           "sensing.frame_rate": "5 kHz",
+                                           "sensing.exposure": 0.0})
+
+
 def test_field_of_view_without_the_start_is_rejected():
     with pytest.raises(ConfigError, match=r"sensing\.field_of_view"):
         mtbsim.load_scenario("paper-i", **{"sensing.field_of_view": [1e-5, 2e-5, -1, 1]})

@@ -93,6 +93,9 @@ class Scenario(Record):
             if not (fov[0] < x < fov[1] and fov[2] < y < fov[3]):
                 raise ValueError("sensing.field_of_view: does not contain the start "
                                  f"({x:g}, {y:g}) m")
+        if self.sensing.camera and 1.0 / self.sensing.frame_rate < self.simulation.dt:
+            raise ValueError("sensing.frame_rate: above the camera's sampling rate "
+                             f"1 / simulation.dt = {1.0 / self.simulation.dt:g} Hz")
         if self.mode != "closed-loop" and (self.sensing.camera or fov is not None):
             raise ValueError("sensing: a camera (estimator other than truth, or a "
                              "field_of_view) needs mode = \"closed-loop\"")
