@@ -95,6 +95,15 @@ def closed_loop(rows: list) -> float:
                  t / steps * 1e6, "us"))
     rows.append(("paper-i, 4 s simulated, end to end", t, "s"))
     rows.append(("paper-i real-time factor (simulated / wall)", sim.duration / t, "x"))
+    rig = load_scenario("paper-i", **{"noise.thermal": True, "sensing.estimator": "kalman"})
+    simulate(load_scenario("paper-i", **{"noise.thermal": True, "simulation.duration": 0.01,
+                                         "sensing.estimator": "kalman"}))
+    t_rig = np.inf
+    for _ in range(3):  # interleaved with paper-i: a shared machine's load drifts
+        t = min(t, _best(lambda: simulate(sc), repeat=1))
+        t_rig = min(t_rig, _best(lambda: simulate(rig), repeat=1))
+    rows.append(("paper-i with thermal noise + Kalman camera (docs/rig.md)", t_rig, "s"))
+    rows.append(("  cost of noise + camera over paper-i", 100.0 * (t_rig / t - 1.0), "%"))
     return t / sim.duration
 
 
