@@ -92,6 +92,15 @@ def test_target_run_writes_the_top_view(tmp_path):
     assert (tmp_path / "t" / "rig_topview.png").exists()
 
 
+def test_reference_errors_name_the_key_without_the_union_tag():
+    with pytest.raises(ConfigError, match=r"^control\.reference\.amplitude: "):
+        mtbsim.load_scenario("paper-i", **{"control.reference.amplitude": "abc"})
+    with pytest.raises(ConfigError, match=r"^control\.reference\.time: "):
+        mtbsim.load_scenario("paper-i", **{"control.reference.time": "abc"})
+    with pytest.raises(ConfigError, match=r"^control\.reference\.target"):
+        mtbsim.load_scenario("target-hold", **{"control.reference.target": [1]})
+
+
 @pytest.mark.parametrize("override,key", [
     ({"control.reference.waypoints": [["0 um", "0 um"]]}, "waypoints"),
     ({"control.reference.waypoints": []}, "waypoints"),

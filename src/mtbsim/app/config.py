@@ -81,9 +81,22 @@ def _apply_species(tree: dict) -> None:
     tree["swimmer"] = {**SPECIES[species], **swimmer}
 
 
+_REFERENCE_TAGS = ("time", "path", "target")
+"""Tags of the ``control.reference`` union (``model.arm_params.AnyReference``), left out
+of an error's key."""
+
+
+def _key(loc) -> str:
+    parts = [str(p) for p in loc if not str(p).startswith(("function-", "tagged"))]
+    if parts[:2] == ["control", "reference"] and len(parts) > 2 \
+            and parts[2] in _REFERENCE_TAGS:
+        del parts[2]
+    return ".".join(parts)
+
+
 def _message(exc: ValidationError) -> str:
     err = exc.errors()[0]
-    loc = ".".join(str(p) for p in err["loc"] if not str(p).startswith(("function-", "tagged")))
+    loc = _key(err["loc"])
     msg = err["msg"].removeprefix("Value error, ")
     if err["type"] == "extra_forbidden":
         msg = "unknown key"
