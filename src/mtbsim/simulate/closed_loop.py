@@ -10,6 +10,11 @@ controllers of the step then see the swimmer's pose extrapolated linearly from t
 stage (position and yaw, with their exact rates), the joints advance, and the remaining
 stages use the magnet pose at the middle (mean of the joint values at the step's start
 and end) and at the end of the step.
+
+The rig (``simulate.rig``, ``simulate.thermal``; docs/rig.md), off by default: with a
+camera the controllers read the estimator's pose (sampled at the swimmer step) instead
+of the extrapolated truth; a path or target reference comes from the guidance; a
+thermal increment follows each RK4 step; leaving the field of view ends the run.
 """
 
 from typing import NamedTuple
