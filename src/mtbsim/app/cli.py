@@ -346,8 +346,10 @@ def _run_one(scenario, target: Path, figures: bool, force: bool, quiet: bool = T
         bar.close()
         result.write_files(folder, figures)
         result.close()
-    return (f"{scenario.name}: {result.metrics['simulated_time_s']:.3g} s simulated in "
-            f"{result.provenance['wall_time_s']:.3g} s -> {target}")
+    m = result.metrics
+    lost = f" (lost: {m['message']})" if m.get("status") == "lost" else ""
+    return (f"{scenario.name}: {m['simulated_time_s']:.3g} s simulated in "
+            f"{result.provenance['wall_time_s']:.3g} s -> {target}{lost}")
 
 
 def _worker_signals() -> None:

@@ -165,6 +165,19 @@ def _resolve(loc) -> tuple[list[str], type[BaseModel] | None]:
     return shown, model
 
 
+_REFERENCE_TAGS = ("time", "path", "target")
+"""Tags of the ``control.reference`` union (``model.arm_params.AnyReference``), left out
+of an error's key."""
+
+
+def _key(loc) -> str:
+    parts = [str(p) for p in loc if not str(p).startswith(("function-", "tagged"))]
+    if parts[:2] == ["control", "reference"] and len(parts) > 2 \
+            and parts[2] in _REFERENCE_TAGS:
+        del parts[2]
+    return ".".join(parts)
+
+
 def _message(exc: ValidationError) -> str:
     """One line for a validation error: an unknown key with the valid keys of its table
     (and a close match), else every missing key at once, else the first error."""

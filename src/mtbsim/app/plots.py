@@ -304,7 +304,20 @@ def save_figures(series, out: Path, scenario=None, fmt: str = "png", dpi: float 
         files += [_position_figure(series, out, name, fmt, dpi),
                   _heading_figure(series, out, name, fmt, dpi, inset, lead),
                   _error_figure(series, out, name, fmt, dpi)]
+        if scenario is not None and _rig_on(scenario):
+            from mtbsim.app.rig_plots import rig_figure
+
+            files += rig_figure(series, out=out, scenario=scenario)
     return files
+
+
+def _rig_on(scenario) -> bool:
+    """Whether a closed-loop run has a rig worth its own top view: a path or target
+    reference, or a camera (the estimate beside the truth)."""
+    from mtbsim.model.arm_params import TIME_REFERENCES
+
+    return (not isinstance(scenario.control.reference, TIME_REFERENCES)
+            or scenario.sensing.camera)
 
 
 def plot_saved(directory, out=None, fmt: str = "png", dpi: float = 100,

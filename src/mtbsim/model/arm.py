@@ -13,6 +13,7 @@ from mtbsim.control.reference import (
     table_reference,
 )
 from mtbsim.model.arm_params import (
+    TIME_REFERENCES,
     Arm,
     Control,
     RampReference,
@@ -122,7 +123,9 @@ def make_arm_consts(arm: Arm, control: Control, origin) -> ArmConsts:
         # the rigid limit of the penalty element (physics.joint_limits)
         e_rest[j] = restitution(lim.damping_ratio, rule)
         t_contact[j] = np.pi * np.sqrt(M_eff[j] / k_lim)
-    ref = reference_of(control.reference)
+    # path/target kinds: the guidance (simulate.rig) supplies the heading reference
+    ref = (reference_of(control.reference) if isinstance(control.reference, TIME_REFERENCES)
+           else sine_reference(0.0, 0.0, 0.0, 0.0))
     ik = np.zeros(7)
     ppr_ik_coefficients(base, table, ik, np.zeros((4, 4)))
     # free one-step maps of the joints for the full-length control steps

@@ -10,6 +10,7 @@ from pydantic import Discriminator, Tag, model_validator
 
 from mtbsim.control.cascade import GAIN_NAMES, PAPER_GAINS_I, PAPER_GAINS_II
 from mtbsim.model.field_params import Magnet
+from mtbsim.model.guidance_params import PathReference, TargetReference
 from mtbsim.model.records import NonNegative, Number, Positive, Quantity, Record
 
 GAIN_SETS = {"paper-i": PAPER_GAINS_I, "paper-ii": PAPER_GAINS_II}
@@ -200,13 +201,18 @@ def _reference_kind(value):
     return getattr(value, "kind", None)
 
 
+TIME_REFERENCES = (SineReference, StepReference, RampReference, TableReference)
+"""The reference kinds that are functions of time (compiled: ``control.reference``)."""
+
 Reference = Annotated[
     Annotated[SineReference, Tag("sine")] | Annotated[StepReference, Tag("step")]
-    | Annotated[RampReference, Tag("ramp")] | Annotated[TableReference, Tag("table")],
+    | Annotated[RampReference, Tag("ramp")] | Annotated[TableReference, Tag("table")]
+    | Annotated[PathReference, Tag("path")] | Annotated[TargetReference, Tag("target")],
     Discriminator(_reference_kind),
 ]
-"""Heading reference theta_ref(t) of the yaw cascade, one record per ``kind``
-(default ``"sine"``); keys of another kind are errors."""
+"""Heading reference of the yaw cascade, one record per ``kind`` (default ``"sine"``):
+a function of time theta_ref(t), or guidance along a path or to a target
+(``mtbsim.model.guidance_params``, docs/rig.md); keys of another kind are errors."""
 
 
 

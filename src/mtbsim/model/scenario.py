@@ -14,6 +14,7 @@ from pydantic import AfterValidator, Field, model_validator
 from mtbsim.model.arm_params import Arm, Control
 from mtbsim.model.field_params import FieldSource, FixedMagnet, NoField
 from mtbsim.model.records import Quantity, Record, Vector3
+from mtbsim.model.rig_params import Noise, Sensing
 from mtbsim.model.swimmer_params import Fluid, Swimmer, Wall
 
 
@@ -47,7 +48,8 @@ class Simulation(Record):
     """Sampling interval of the stored time series, s: a whole multiple of ``dt``, at
     most ``duration``."""
     seed: int = Field(0, ge=0)
-    """Seed recorded with the result (the model is deterministic)."""
+    """Seed of the thermal noise and the camera's noise (recorded with the result);
+    unused by the deterministic model."""
 
     @model_validator(mode="after")
     def _check(self):
@@ -133,6 +135,9 @@ class Scenario(Record):
     control: Control | None = None
     """The controllers; closed loop only, required there."""
 
+    noise: Noise = Noise()
+    sensing: Sensing = Sensing()
+
     @model_validator(mode="before")
     @classmethod
     def _arm_in_closed_loop(cls, data):
@@ -149,6 +154,7 @@ class Scenario(Record):
 
     @model_validator(mode="after")
     def _check(self):
+        self._check_rig()
         if self.mode == "closed-loop":
             if self.control is None:
                 raise ValueError("control: a closed-loop scenario needs a [control] table")
@@ -213,3 +219,17 @@ class Scenario(Record):
             raise ValueError(
                 f"field.centre: the magnet (z from {bottom:.6g} m to {top:.6g} m) cuts "
                 f"through the wall (wall.height = {self.wall.height:.6g} m)")
+
+    def _check_rig(self):
+        fov = self.sensing.field_of_view
+        if fov is not None:
+            x, y = self.initial.position[0], self.initial.position[1]
+            if not (fov[0] < x < fov[1] and fov[2] < y < fov[3]):
+                raise ValueError("sensing.field_of_view: does not contain the start "
+                                 f"({x:g}, {y:g}) m")
+        if self.sensing.camera and 1.0 / self.sensing.frame_rate < self.simulation.dt:
+            raise ValueError("sensing.frame_rate: above the camera's sampling rate "
+                             f"1 / simulation.dt = {1.0 / self.simulation.dt:g} Hz")
+        if self.mode != "closed-loop" and (self.sensing.camera or fov is not None):
+            raise ValueError("sensing: a camera (estimator other than truth, or a "
+                             "field_of_view) needs mode = \"closed-loop\"")

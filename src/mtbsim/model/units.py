@@ -59,6 +59,7 @@ DIMENSIONS = {
     "speed_constant": Dimension("turn/s/V", "rev/s/V",
                                 "a speed constant (angular rate per voltage)"),
     "moment_of_inertia": Dimension("kg*m**2", "kg m^2", "a moment of inertia"),
+    "temperature": Dimension("K", "K", "a temperature"),
 }
 """Dimension name (as given to ``Quantity``) -> SI unit and wording."""
 
@@ -183,7 +184,11 @@ def to_si(value, dimension: str) -> float:
         return number
     ureg, quantity = _parse(value, unit)
     target = ureg.Unit(DIMENSIONS[dimension].unit)
-    quantity = number * quantity
+    try:
+        quantity = number * quantity
+    except TypeError:  # pint refuses arithmetic on offset units (degC, degF)
+        raise ValueError(f"cannot read {value!r}: give an absolute unit "
+                         f"({DIMENSIONS[dimension].symbol})") from None
     if "[time]" in target.dimensionality:  # rates: a turn is the angle of one cycle
         turn = ureg.Unit("turn")
         if quantity.dimensionality * turn.dimensionality == target.dimensionality:

@@ -11,6 +11,11 @@ the magnet where it is; the controllers of the step then see the swimmer's pose
 extrapolated linearly from that stage (position and yaw, with their exact rates), the
 joints advance, and the remaining stages use the magnet pose at the middle (mean of the
 joint values at the step's start and end) and at the end of the step.
+
+The rig (``simulate.rig``, ``simulate.thermal``; docs/rig.md), off by default: with a
+camera the controllers read the estimator's pose (sampled at the swimmer step) instead
+of the extrapolated truth; a path or target reference comes from the guidance; a
+thermal increment follows each RK4 step; leaving the field of view ends the run.
 """
 
 from typing import NamedTuple
@@ -37,6 +42,13 @@ from mtbsim.physics.joint_limits import (
     limited_segment,
 )
 from mtbsim.physics.linalg import wrap_angle
+from mtbsim.simulate.rig import (
+    GUIDE_TIME,
+    rig_heading,
+    rig_monitor,
+    rig_pose,
+    rig_record,
+)
 from mtbsim.simulate.swimmer_run import wall_gap
 from mtbsim.simulate.swimmer_step import (
     N_STATE,
@@ -45,6 +57,7 @@ from mtbsim.simulate.swimmer_step import (
     swimmer_rhs,
     yaw_rate,
 )
+from mtbsim.simulate.thermal import thermal_kick
 
 N_METRICS = 38
 """Accumulators: [0:2] max |e_x|, |e_y|; [2:4] sum e_x^2, e_y^2; [4] max |e_theta|;
@@ -214,7 +227,8 @@ def _accumulate(acc, ex, ey, eth):
 
 
 @njit(cache=True, error_model="numpy")
-def advance(S, n_steps, every, H, m, phase0, spec, spec_end, P, W, A, out):
+def advance(S, n_steps, every, H, m, phase0, spec, spec_end, P, W, A, N, NW, R, RS, out,
+            rig_out):
     """Advance the closed loop until ``n_steps`` swimmer steps or ``out`` is full.
 
     Parameters
@@ -235,8 +249,15 @@ def advance(S, n_steps, every, H, m, phase0, spec, spec_end, P, W, A, out):
         Magnet field specs (mid- and end-of-step poses), updated in place.
     P, W, A
         Swimmer constants, workspace and arm constants.
+    N, NW
+        Thermal-noise constants and scratch (``mtbsim.simulate.thermal``).
+    R, RS
+        Rig constants and state: camera, estimator, guidance, field of view
+        (``mtbsim.simulate.rig``).
     out : tuple of ndarray
         Output rows to fill, in the order of ``simulate.runs.CLOSED_LOOP_SERIES``.
+    rig_out : tuple of ndarray
+        Output rows of ``simulate.runs.RIG_SERIES``.
 
     Returns
     -------
@@ -263,19 +284,41 @@ def advance(S, n_steps, every, H, m, phase0, spec, spec_end, P, W, A, out):
         for i in range(3):
             q_start[i] = joints[i, 0]
         _magnet_pose(A, q_start, T, spec.centre, spec.R_mag)
-        swimmer_rhs(t0, y, phase0, spec, P, W, B, G, H, v, k4[0])
+        n_contact = swimmer_rhs(t0, y, phase0, spec, P, W, B, G, H, v, k4[0])
         gap = wall_gap(P, W) if P.wall else np.inf
-        ref = reference_eval(A.ref_kind, A.ref_params, t0)
+        have_chol = False
+        if N.enabled:  # the step's start configuration for the thermal increment
+            for i in range(N_STATE):
+                NW.yt[i] = y[i]
+            have_chol = n_contact == 0
+            if have_chol:
+                for i in range(6):
+                    for j in range(i + 1):
+                        NW.L0[i, j] = W.chol[i, j]
+        if R.camera_on:  # the camera and the estimator run at the swimmer step
+            rig_pose(R, RS, step, y[0], y[1], S.yaw[0], joints[2, 0])
+        else:
+            RS.pose[0], RS.pose[1], RS.pose[2] = y[0], y[1], S.yaw[0]
+        if R.guide == GUIDE_TIME:
+            ref = reference_eval(A.ref_kind, A.ref_params, t0)
+        else:
+            ref = rig_heading(R, RS, RS.pose[0], RS.pose[1], RS.pose[2])
         if S.resume[0] == 0:
             if step % every == 0:
                 if rows == capacity:
                     return rows, False
                 _record(rows, t0, ref, S, spec, B, gap, out)
+                rig_record(rows, RS, rig_out)
                 rows += 1
             _accumulate_gap(acc, gap)
             if step > 0:
                 _accumulate(acc, y[0] - spec.centre[0], y[1] - spec.centre[1],
                             ref - S.yaw[0])
+                if not rig_monitor(R, RS, t0, y[0], y[1], S.yaw[0]):
+                    acc[19] = step * H  # lost: the run ends here
+                    _stored_energy(A, joints, acc, 32)
+                    S.resume[0] = 1
+                    return rows, True
             else:
                 _stored_energy(A, joints, acc, 29)
         if step == n_steps:
@@ -292,8 +335,10 @@ def advance(S, n_steps, every, H, m, phase0, spec, spec_end, P, W, A, out):
         for sub in range(m):
             dt_sub = sub * h
             t = t0 + dt_sub
-            ppr_ik_apply(A.ik, y[0] + v[0] * dt_sub, y[1] + v[1] * dt_sub,
-                         yaw + yaw_dot * dt_sub, q_target)
+            xs, ys, ths = y[0] + v[0] * dt_sub, y[1] + v[1] * dt_sub, yaw + yaw_dot * dt_sub
+            if R.camera_on:  # the controllers see the camera's estimate
+                xs, ys, ths = RS.pose[0], RS.pose[1], RS.pose[2]
+            ppr_ik_apply(A.ik, xs, ys, ths, q_target)
             if A.ctrl_kind == CTRL_DRIVE:
                 for j in range(3):
                     S.tau[j] = S.command[j] * A.tau_max
@@ -304,7 +349,11 @@ def advance(S, n_steps, every, H, m, phase0, spec, spec_end, P, W, A, out):
                 else:
                     for j in range(3):
                         q_cmd[j] = q_target[j]
-                    e_theta = reference_eval(A.ref_kind, A.ref_params, t) - q_target[2]
+                    if R.guide == GUIDE_TIME:
+                        ref_t = reference_eval(A.ref_kind, A.ref_params, t)
+                    else:
+                        ref_t = ref
+                    e_theta = ref_t - q_target[2]
                 S.tau[0] = pid_step(S.pid_y, q_cmd[0] - joints[0, 0], h, A.gains[7],
                                     A.gains[8], A.gains[10], A.T_f)
                 S.tau[1] = pid_step(S.pid_x, q_cmd[1] - joints[1, 0], h, A.gains[5],
@@ -322,5 +371,7 @@ def advance(S, n_steps, every, H, m, phase0, spec, spec_end, P, W, A, out):
         _magnet_pose(A, joints[:, 0], T, spec_end.centre, spec_end.R_mag)
         previous = body_yaw(y[3:7])
         rk4_finish(t0, y, H, phase0, spec, spec_end, P, W, B, G, v, k4, ytmp)
+        if N.enabled:
+            thermal_kick(y, H, step, phase0 + P.tail_rate * t0, P, N, NW, have_chol)
         S.yaw[0] = yaw + wrap_angle(body_yaw(y[3:7]) - previous)
         S.step[0] = step + 1

@@ -21,18 +21,26 @@ import numpy as np
 
 from mtbsim.control.commands import CTRL_DRIVE, CommandError, command_shape_error
 from mtbsim.control.reference import reference_eval
+from mtbsim.model.arm_params import TIME_REFERENCES
 from mtbsim.model.scenario import Scenario
 from mtbsim.physics.dh import ppr_ik_apply
 from mtbsim.simulate import closed_loop, closed_loop_sim
 from mtbsim.simulate.orientation import quaternion_from_ypr
-from mtbsim.simulate.runs import CLOSED_LOOP_SERIES, make_buffers
+from mtbsim.simulate.rig import rig_heading, rig_metrics
+from mtbsim.simulate.runs import CLOSED_LOOP_SERIES, RIG_SERIES, make_buffers
+from mtbsim.simulate.thermal import make_noise
+
+SERIES = CLOSED_LOOP_SERIES + RIG_SERIES
+"""The output series of a plant (those of a closed-loop run)."""
 
 
 class PlantState(NamedTuple):
-    """A snapshot of a plant (see :meth:`Plant.state`): the loop's arrays, the magnet
-    pose and the plant's own counters, all copied."""
+    """A snapshot of a plant (see :meth:`Plant.state`): the loop's and the rig's arrays
+    (the thermal noise needs none: its deviates are keyed by the step), the magnet pose
+    and the plant's own counters, all copied."""
 
     loop: closed_loop.LoopState
+    rig: tuple
     centre: np.ndarray
     R_mag: np.ndarray
     clipped: int
@@ -92,10 +100,16 @@ class Plant:
                              quaternion_from_ypr(init.yaw, init.pitch, init.roll)])
         self.P, self.W, self.A, joints0, (self.spec, self.spec_end) = \
             closed_loop_sim.setup(self.scenario)
+        if seed is not None and seed != self.scenario.simulation.seed:
+            sim = self.scenario.simulation.model_copy(update={"seed": self.seed})
+            self.scenario = self.scenario.model_copy(update={"simulation": sim})
+        self.N, self.NW = make_noise(self.scenario, self.P)
+        self.R, self.RS = closed_loop_sim.setup_rig(self.scenario, self.P, self.W, self.A,
+                                                    joints0, y0)
         self.S = closed_loop.init_state(y0, joints0)
         self.clipped = 0
         self.periods = 0
-        self._out = make_buffers(CLOSED_LOOP_SERIES, self._rows)
+        self._out = make_buffers(SERIES, self._rows)
         self._chunk_rows = 0
         self._advance_to(0)  # the magnet pose and the first output row at t = 0
         return self.observation()
@@ -106,9 +120,14 @@ class Plant:
         return float(self.S.step[0] * self.dt)
 
     @property
+    def lost(self) -> bool:
+        """True when the cell has left the camera's field of view (the run ends)."""
+        return bool(self.RS.acc[4])
+
+    @property
     def done(self) -> bool:
-        """True when the scenario's duration is reached."""
-        return int(self.S.step[0]) >= self.n_steps
+        """True when the scenario's duration is reached or the cell is lost."""
+        return int(self.S.step[0]) >= self.n_steps or self.lost
 
     def step(self, command) -> tuple[dict, dict]:
         """Apply ``command`` for one period and advance; returns ``(obs, info)``.
@@ -151,8 +170,10 @@ class Plant:
         if not self.record:
             self._chunk_rows = 0
         view = tuple(a[self._chunk_rows:] for a in self._out)
+        n = len(CLOSED_LOOP_SERIES)
         args = (self.S, target, self.every, self.dt, self._m, self._phase0, self.spec,
-                self.spec_end, self.P, self.W, self.A, view)
+                self.spec_end, self.P, self.W, self.A, self.N, self.NW, self.R, self.RS,
+                view[:n], view[n:])
         if self._entry is None:
             rows, reached = closed_loop.advance(*args)
             self._entry = _entry_point(closed_loop.advance, args)
@@ -164,21 +185,22 @@ class Plant:
 
     def chunk(self) -> dict:
         """The output rows recorded since the last call (``record=True``), as
-        ``{series name: array}`` of ``simulate.runs.CLOSED_LOOP_SERIES``."""
+        ``{series name: array}`` of :data:`SERIES`."""
         n = self._chunk_rows
         self._chunk_rows = 0
-        return {s.name: a[:n].copy() for s, a in zip(CLOSED_LOOP_SERIES, self._out,
-                                                     strict=True)}
+        return {s.name: a[:n].copy() for s, a in zip(SERIES, self._out, strict=True)}
 
     # -- what the controller sees and the truth -----------------------------------
     def observation(self) -> dict:
-        """What the rig measures now (SI): see the module docstring."""
-        S, A = self.S, self.A
+        """What the rig measures now (SI): see the module docstring. With a camera
+        (``sensing.estimator`` other than "truth") the swimmer's position and yaw are
+        the estimator's (the height is not observed: the truth's is given)."""
+        S, pose = self.S, self.RS.pose
         return {
             "time": self.time,
-            "heading_reference": float(reference_eval(A.ref_kind, A.ref_params, self.time)),
-            "swimmer_position": S.y[0:3].copy(),
-            "swimmer_yaw": float(S.yaw[0]),
+            "heading_reference": self._reference(),
+            "swimmer_position": np.array([pose[0], pose[1], S.y[2]]),
+            "swimmer_yaw": float(pose[2]),
             "magnet_pose": np.array([self.spec.centre[0], self.spec.centre[1],
                                      S.joints[2, 0]]),
             "joint_position": S.joints[:, 0].copy(),
@@ -192,8 +214,17 @@ class Plant:
         """Joint values that put the magnet over the observed swimmer with its heading
         (the arm's inverse kinematics)."""
         q = np.zeros(3)
-        ppr_ik_apply(self.A.ik, self.S.y[0], self.S.y[1], self.S.yaw[0], q)
+        pose = self.RS.pose
+        ppr_ik_apply(self.A.ik, pose[0], pose[1], pose[2], q)
         return q
+
+    def _reference(self) -> float:
+        """The heading reference now: of time, or the guidance's on the estimate."""
+        if isinstance(self.scenario.control.reference, TIME_REFERENCES):
+            A = self.A
+            return float(reference_eval(A.ref_kind, A.ref_params, self.time))
+        pose = self.RS.pose
+        return float(rig_heading(self.R, self.RS, pose[0], pose[1], pose[2]))
 
     def truth(self) -> dict:
         """The true state (SI): swimmer position, orientation quaternion and yaw."""
@@ -206,7 +237,7 @@ class Plant:
         """The closed loop's metrics so far, with the count of clipped commands."""
         S = self.S
         S.acc[19] = S.step[0] * self.dt
-        m = closed_loop_sim.metrics(S.acc)
+        m = {**closed_loop_sim.metrics(S.acc), **rig_metrics(self.scenario, self.R, self.RS)}
         m["clipped_commands"] = self.clipped
         m["controller_periods"] = self.periods
         return m
@@ -214,7 +245,7 @@ class Plant:
     # -- save and restore ---------------------------------------------------------
     def state(self) -> PlantState:
         """A copy of the whole plant state (for model-predictive control, tree search)."""
-        return PlantState(loop=closed_loop.LoopState(*(a.copy() for a in self.S)),
+        return PlantState(loop=_copy(self.S), rig=_copy(self.RS),
                           centre=self.spec.centre.copy(), R_mag=self.spec.R_mag.copy(),
                           clipped=self.clipped, periods=self.periods)
 
@@ -222,8 +253,8 @@ class Plant:
         """Continue from a state of :meth:`state` (the state itself stays unchanged)."""
         if self.S is None:
             self.reset()
-        for a, b in zip(self.S, state.loop, strict=True):
-            a[...] = b
+        _assign(self.S, state.loop)
+        _assign(self.RS, state.rig)
         self.spec.centre[:] = state.centre
         self.spec.R_mag[:] = state.R_mag
         self.clipped, self.periods = state.clipped, state.periods
@@ -240,3 +271,22 @@ def _entry_point(dispatcher, args):
         return dispatcher
     signature = tuple(dispatcher.typeof_pyval(a) for a in args)
     return overloads[signature].entry_point
+
+
+def _copy(state):
+    """A deep copy of a state made of arrays and (named) tuples of them."""
+    if isinstance(state, np.ndarray):
+        return state.copy()
+    if isinstance(state, tuple):
+        items = [_copy(x) for x in state]
+        return type(state)(*items) if hasattr(state, "_fields") else tuple(items)
+    return state
+
+
+def _assign(target, saved) -> None:
+    """Write the arrays of ``saved`` into those of ``target`` (same structure)."""
+    if isinstance(target, np.ndarray):
+        target[...] = saved
+    elif isinstance(target, tuple):
+        for a, b in zip(target, saved, strict=True):
+            _assign(a, b)
