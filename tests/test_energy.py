@@ -20,11 +20,13 @@ def _metrics(**overrides):
 
 def _check_passive(m):
     assert max(m["motor_current_peak_A"].values()) < I_BOUND
-    # nothing is dissipated that was not put in by the supply or by the moving limits
+    # nothing is dissipated that was not put in by the supply
     assert m["dissipated_energy_J"] <= (m["electrical_energy_J"] - m["limit_work_J"]
                                         - m["energy_stored_change_J"]) * (1 + 1e-9)
     assert m["energy_balance_error_rel"] <= 1e-9
     assert m["resistive_loss_J"] >= 0.0 and m["limit_impact_loss_J"] >= 0.0
+    # the stops never push: the joints only ever do work on them (they absorb it)
+    assert m["limit_work_J"] >= -1e-12 * max(m["electrical_energy_J"], 1e-300)
 
 
 @pytest.mark.parametrize("overrides", [

@@ -10,7 +10,6 @@ import math
 import re
 
 import numpy as np
-import pytest
 from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
@@ -137,8 +136,10 @@ def _check(name, overrides, base=BASE):
         bound = 2.0 * scenario.control.supply_voltage / scenario.arm.motor.resistance
         assert np.abs(ds.motor_current.values).max() <= bound
         assert max(result.metrics["motor_current_peak_A"].values()) <= bound
-        if "energy_balance_error_rel" in result.metrics:
-            assert result.metrics["energy_balance_error_rel"] < 1e-6
+        assert result.metrics["energy_balance_error_rel"] < 1e-6
+        # passive limits: the stops absorb work and never supply it
+        assert result.metrics["limit_work_J"] >= -1e-12 * max(
+            result.metrics["electrical_energy_J"], 1e-300)
 
 
 @settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -154,12 +155,9 @@ def test_closed_loop_scenarios_are_refused_or_run_clean(case):
     _check(*case, base={**BASE, "arm.limits.enabled": False})
 
 
-@pytest.mark.xfail(reason="the joint-limit model injects energy (issue 7, its own branch): "
-                          "e.g. arm.magnet.direction=[0, 1, 0], initial.yaw=1 gives 72 A "
-                          "within 3 ms; remove this mark once the passive limit is merged",
-                   strict=True)
 @settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(CLOSED_LOOP_CASES)
+# was 72 A within 3 ms (the limit moved into the yaw joint and drove it)
 @example(("paper-i", {"arm.magnet.direction": [0.0, 1.0, 0.0], "initial.yaw": 1.0}))
 def test_closed_loop_scenarios_with_joint_limits_are_refused_or_run_clean(case):
     _check(*case)

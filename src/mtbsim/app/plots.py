@@ -307,7 +307,7 @@ def save_figures(series, out: Path, scenario=None, fmt: str = "png", dpi: float 
         if scenario is not None and _rig_on(scenario):
             from mtbsim.app.rig_plots import rig_figure
 
-            files += rig_figure(series, out=out, scenario=scenario)
+            files += rig_figure(series, scenario, out, fmt=fmt, dpi=dpi)
     return files
 
 

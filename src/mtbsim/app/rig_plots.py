@@ -9,8 +9,11 @@ from mtbsim.app.plots import MAX_POINTS, UM, _save, _subplots
 from mtbsim.model.guidance_params import PathReference, TargetReference, path_polyline
 
 
-def rig_figure(series: dict, scenario, out: Path) -> list[Path]:
-    """Write ``rig_topview.png`` for a closed-loop run; returns the files written."""
+def rig_figure(series: dict, scenario, out: Path, fmt: str = "png",
+               dpi: float = 100) -> list[Path]:
+    """Write ``rig_topview.<fmt>`` for a closed-loop run: the path or target, the true
+    and the estimated trajectory, the magnet's centre, the field of view; returns the
+    files written."""
     if "estimated_position" not in series:
         return []
     ref = scenario.control.reference
@@ -18,7 +21,7 @@ def rig_figure(series: dict, scenario, out: Path) -> list[Path]:
     est = series["estimated_position"] * UM
     mag = series["magnet_position"] * UM
     step = max(1, len(pos) // MAX_POINTS)
-    fig, ax = _subplots(figsize=(6.5, 6))
+    fig, ax = _subplots(figsize=(8.0, 6), name=scenario.name)
     if isinstance(ref, PathReference):
         pts, _ = path_polyline(ref)
         ax.plot(pts[:, 0] * UM, pts[:, 1] * UM, "k-", lw=2.5, alpha=0.25, label="path")
@@ -39,8 +42,9 @@ def rig_figure(series: dict, scenario, out: Path) -> list[Path]:
                 label="field of view")
     ax.set(xlabel="x (µm)", ylabel="y (µm)", title=f"top view: {scenario.name}",
            aspect="equal")
-    ax.legend(fontsize=7, loc="best")
-    return [_save(fig, Path(out) / "rig_topview.png")]
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0))  # off the data
+    margins = {"left": 0.1, "right": 0.76, "bottom": 0.09, "top": 0.9}
+    return [_save(fig, Path(out) / f"rig_topview.{fmt}", dpi, margins)]
 
 
 def _circle(centre, radius):

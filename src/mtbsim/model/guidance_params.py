@@ -43,7 +43,7 @@ class PathReference(Record):
         if self.shape == "polyline" and len(self.waypoints) < 2:
             raise ValueError("waypoints: a polyline path needs at least two points")
         if self.laps < 1:
-            raise ValueError("laps must be >= 1")
+            raise ValueError("laps: must be >= 1")
         if self.shape == "polyline":
             pts = np.array(self.waypoints, float)
             if not np.all(np.linalg.norm(np.diff(pts, axis=0), axis=1) > 0.0):

@@ -7,7 +7,7 @@ from typing import Literal
 
 from pydantic import model_validator
 
-from mtbsim.model.records import Quantity, Record
+from mtbsim.model.records import NonNegative, Quantity, Record
 
 
 class Noise(Record):
@@ -47,27 +47,23 @@ class Sensing(Record):
                          Quantity("length")] | None = None
     """``(x_min, x_max, y_min, y_max)`` of the imaged region in the lab, m; a cell
     leaving it ends the run with status "lost". None: unbounded."""
-    kalman_acceleration_psd: float = 1e-10
+    kalman_acceleration_psd: NonNegative = 1e-10
     """kalman: spectral density of the white acceleration driving the velocity,
     m^2/s^3. Estimate: a 25 um/s swimmer turning at ~0.3 rad/s."""
-    kalman_heading_psd: float = 1e-2
+    kalman_heading_psd: NonNegative = 1e-2
     """kalman: spectral density of the heading's process noise, rad^2/s. Estimate:
     of the order of the measured angle variance times the frame rate / 10."""
 
     @model_validator(mode="after")
     def _check(self):
         if self.exposure > 1.0 / self.frame_rate:
-            raise ValueError("exposure must not exceed one frame interval "
+            raise ValueError("exposure: must not exceed one frame interval "
                              "(1 / frame_rate)")
         if self.field_of_view is not None:
             x0, x1, y0, y1 = self.field_of_view
             if not (x1 > x0 and y1 > y0):
-                raise ValueError("field_of_view must be (x_min, x_max, y_min, y_max) "
+                raise ValueError("field_of_view: must be (x_min, x_max, y_min, y_max) "
                                  "with x_max > x_min and y_max > y_min")
-        for name in ("kalman_acceleration_psd", "kalman_heading_psd"):
-            value = getattr(self, name)
-            if not 0.0 <= value < float("inf"):
-                raise ValueError(f"{name} must be a finite number >= 0")
         return self
 
     @property

@@ -102,8 +102,13 @@ def _drive_joint(j, t, h, tau, x, q_target, rate, A, duty, seg, work, acc, en, x
                                                     A.side_rule)
         else:
             lo, hi, u_lo, u_hi = limit_bounds(q_target, rate, A.lead[j], A.side_rule, 0.0)
-        if lo + u_lo * h > hi + u_hi * h:  # the ends would cross: hold them this step
-            u_lo, u_hi = 0.0, 0.0
+        # passive: a bound stops its joint but never drives it. Where the swimmer moves
+        # a bound toward the joint, the bound is held, at the joint if the joint is
+        # already past it (the joint is stopped there, not pushed back: no work is
+        # done on it); a bound moving away from the joint follows the swimmer
+        q = x[0]
+        hi, u_hi = max(hi, q), max(u_hi, 0.0)
+        lo, u_lo = min(lo, q), min(u_lo, 0.0)
     v_int = 0.0
     t_seg = 0.0
     for s in range(n):
