@@ -102,13 +102,12 @@ def _drive_joint(j, t, h, tau, x, q_target, rate, A, duty, seg, work, acc, en, x
                                                     A.side_rule)
         else:
             lo, hi, u_lo, u_hi = limit_bounds(q_target, rate, A.lead[j], A.side_rule, 0.0)
-        # passive: a bound stops its joint but never drives it. Where the swimmer moves
-        # a bound toward the joint, the bound is held, at the joint if the joint is
-        # already past it (the joint is stopped there, not pushed back: no work is
-        # done on it); a bound moving away from the joint follows the swimmer
-        q = x[0]
-        hi, u_hi = max(hi, q), max(u_hi, 0.0)
-        lo, u_lo = min(lo, q), min(u_lo, 0.0)
+        # passive: a bound stops its joint but never drives it. A bound that the swimmer
+        # moves toward the joint is held for the step (its impacts and sticking see a
+        # bound at rest, so it does no work on the joint); at the next step it is where
+        # the swimmer puts it, and a joint found past it is put back on it (a position
+        # change only: no velocity, current or energy is given to the joint)
+        u_hi, u_lo = max(u_hi, 0.0), min(u_lo, 0.0)
     v_int = 0.0
     t_seg = 0.0
     for s in range(n):
