@@ -17,6 +17,7 @@ from mtbsim.physics.joint_limits import (
     limit_bounds_angle,
     limit_stiffness_damping,
     limited_segment,
+    may_reach_bound,
     restitution,
     wrap_angle,
 )
@@ -25,7 +26,6 @@ from mtbsim.physics.motor import (
     joint_gains,
     joint_inertia,
     joint_propagate,
-    joint_step_map,
     joint_work,
 )
 
@@ -159,13 +159,11 @@ def _yaw_joint(rotor):
     return M, Gt, Gb, np.pi * np.sqrt(M / k)
 
 
-def _segment(x, V, dur, bounds, e_rest, joint, t_off=0.0, Phi=None, g=None, h=0.0):
+def _segment(x, V, dur, bounds, e_rest, joint, t_off=0.0):
     M, Gt, Gb, tc = joint
     en = np.zeros(N_LIMIT_ENERGIES)
-    Phi = np.zeros((3, 3)) if Phi is None else Phi
-    g = np.zeros(3) if g is None else g
-    limited_segment(x, V, dur, t_off, *bounds, e_rest, tc, M, Gt, Gb, R_M, L_M, Phi, g, h,
-                    en, np.zeros(3), joint_work())
+    limited_segment(x, V, dur, t_off, *bounds, e_rest, tc, M, Gt, Gb, R_M, L_M, en,
+                    np.zeros(3), joint_work())
     return en
 
 
@@ -174,22 +172,37 @@ def _stored(x, joint):
     return 0.5 * Gb / Gt * M * x[1] ** 2 + 0.5 * L_M * x[2] ** 2
 
 
-def test_free_segment_is_the_exact_propagation_and_uses_the_map():
+def test_free_segment_is_the_exact_propagation():
     joint = _yaw_joint(True)
     M, Gt, Gb, _ = joint
     x0 = np.array([0.01, 0.2, 0.3])
     ref, work = np.zeros(3), joint_work()
     c, e_in, loss = joint_propagate(x0, 12.0, 5e-5, M, Gt, Gb, R_M, L_M, 0.0, 0.0, 0.0, ref,
                                     work)
-    Phi, g = np.zeros((3, 3)), np.zeros(3)
-    joint_step_map(5e-5, M, Gt, Gb, R_M, L_M, 0.0, 0.0, Phi, g, work)
-    for bounds in ((-np.inf, 0.0, np.inf, 0.0), (-1.0, 0.0, 1.0, 0.0)):
-        for h in (0.0, 5e-5):
-            x = x0.copy()
-            en = _segment(x, 12.0, 5e-5, bounds, 0.0, joint, Phi=Phi, g=g, h=h)
-            assert x == pytest.approx(ref, rel=1e-12, abs=1e-15)
-            assert en[:3] == pytest.approx([c, e_in, loss], rel=1e-10)
-            assert en[3] == en[4] == 0.0
+    for bounds in ((-np.inf, 0.0, np.inf, 0.0), (-1.0, 0.0, 1.0, 0.0), (0.0, 0.0, 0.0102, 0.0)):
+        x = x0.copy()
+        en = _segment(x, 12.0, 5e-5, bounds, 0.0, joint)
+        assert x == pytest.approx(ref, rel=1e-12, abs=1e-15)
+        assert en[:3] == pytest.approx([c, e_in, loss], rel=1e-10)
+        assert en[3] == en[4] == 0.0
+
+
+@given(st.floats(-48.0, 48.0), st.floats(-1e-3, 1e-3), st.floats(-1.0, 1.0),
+       st.floats(-20.0, 20.0), st.floats(-1e-3, 1e-3), st.floats(-1.0, 1.0), st.booleans())
+@settings(max_examples=200, deadline=None)
+def test_the_reach_test_never_misses_a_contact(V, q0, v0, i0, gap, u, rotor):
+    """Where ``may_reach_bound`` is false (the stepper then propagates freely), the free
+    motion stays clear of both bounds over the whole segment."""
+    M, Gt, Gb, _ = _yaw_joint(rotor)
+    h = 5e-5
+    hi, lo = q0 + abs(gap), q0 - abs(gap)
+    x = np.array([q0, v0, i0])
+    if may_reach_bound(x, V, h, lo, u, hi, u, M, Gb / Gt * M, Gt, Gb, R_M, L_M):
+        return
+    out, work = np.zeros(3), joint_work()
+    for t in np.linspace(0.0, h, 41)[1:]:
+        joint_propagate(x, V, t, M, Gt, Gb, R_M, L_M, 0.0, 0.0, 0.0, out, work)
+        assert lo + u * t - 1e-15 <= out[0] <= hi + u * t + 1e-15  # rad; underflow aside
 
 
 @pytest.mark.parametrize("rotor", [True, False])

@@ -45,7 +45,7 @@ from numba import njit
 
 from mtbsim.physics.dh import PRISMATIC, REVOLUTE
 from mtbsim.physics.linalg import wrap_angle
-from mtbsim.physics.motor import joint_propagate, joint_propagate_mapped
+from mtbsim.physics.motor import joint_propagate
 
 SIDE_JOINT = 0
 """Side of the limit from ``sgn(q)`` (literal reading of eqs. 10-12)."""
@@ -254,24 +254,30 @@ def _add(energies, charge, e_in, loss):
     energies[2] += loss
 
 
-@njit(cache=True, error_model="numpy")
-def _may_reach(x, V, dur, lo, u_lo, hi, u_hi, rho_M, R, L):
+@njit(cache=True, error_model="numpy", inline="always")
+def may_reach_bound(x, V, dur, lo, u_lo, hi, u_hi, M, rho_M, G_t, G_b, R, L):
     """False when no free motion over ``dur`` from ``x`` can reach a bound (at the
     segment's start ``lo``, ``hi``).
 
-    The stored energy ``rho M v^2/2 + L I^2/2`` grows at most at ``V^2 / (4 R)``
-    (``dE/dt = V I - R I^2``), which bounds the speed over the segment.
+    The stored energy ``E = rho M v^2/2 + L I^2/2`` grows at most at ``V^2 / (4 R)``
+    (``dE/dt = V I - R I^2``), which bounds the speed ``v_max`` and the current; the
+    current also grows at most at ``(|V| + G_b v_max) / L``. The joint's travel
+    relative to a bound is then at most ``dur (v_max -+ u)`` and at most
+    ``dur (v0 -+ u) + a_max dur^2 / 2`` with ``a_max = G_t I_max / M``.
     """
-    energy = 0.5 * rho_M * x[1] * x[1] + 0.5 * L * x[2] * x[2] + dur * V * V / (4.0 * R)
+    v0 = x[1]
+    energy = 0.5 * rho_M * v0 * v0 + 0.5 * L * x[2] * x[2] + dur * V * V / (4.0 * R)
     v_max = np.sqrt(2.0 * energy / rho_M)
-    to_hi = hi - x[0] - dur * max(0.0, v_max - u_hi)
-    to_lo = x[0] - lo - dur * max(0.0, v_max + u_lo)
-    return to_hi < 0.0 or to_lo < 0.0
+    i_max = min(np.sqrt(2.0 * energy / L), abs(x[2]) + (abs(V) + G_b * v_max) * dur / L)
+    reach = 0.5 * G_t * i_max / M * dur * dur
+    to_hi = hi - x[0] - min(dur * max(0.0, v_max - u_hi), dur * max(0.0, v0 - u_hi) + reach)
+    to_lo = x[0] - lo - min(dur * max(0.0, v_max + u_lo), dur * max(0.0, u_lo - v0) + reach)
+    return to_hi <= 0.0 or to_lo <= 0.0
 
 
 @njit(cache=True, error_model="numpy")
 def limited_segment(x, V, dur, t_off, lo, u_lo, hi, u_hi, e_rest, t_contact, M, G_t, G_b,
-                    R, L, Phi, g, use_map, energies, xt, work):
+                    R, L, energies, xt, work):
     """Advance one joint over a segment of constant voltage against its moving bounds.
 
     Parameters
@@ -293,10 +299,6 @@ def limited_segment(x, V, dur, t_off, lo, u_lo, hi, u_hi, e_rest, t_contact, M, 
         Contact time of the penalty element, ``pi / omega_n``, s (sticking threshold).
     M, G_t, G_b, R, L : float
         Joint inertia, motor gains, resistance and inductance (``motor``).
-    Phi, g : ndarray
-        Free one-step map of length ``use_map`` (``motor.joint_step_map``).
-    use_map : float
-        Step length the map was made for, s (a free segment of this length uses it).
     energies : ndarray, shape (N_LIMIT_ENERGIES,)
         Incremented by charge (C), electrical energy in ``int V I dt``, resistive loss
         ``int R I^2 dt``, impact loss and work done by the joint on the moving bound
@@ -307,6 +309,12 @@ def limited_segment(x, V, dur, t_off, lo, u_lo, hi, u_hi, e_rest, t_contact, M, 
         Scratch.
     work : ndarray, shape (8, 3, 4)
         Scratch (``motor.joint_work``).
+
+    Notes
+    -----
+    Callers handle the common case themselves: where :func:`may_reach_bound` is false
+    the segment is the free exact propagation (``motor.joint_propagate`` or its
+    one-step map); this function resolves impacts, sticking and releases.
     """
     rho = G_b / G_t
     rho_M = rho * M
@@ -316,12 +324,9 @@ def limited_segment(x, V, dur, t_off, lo, u_lo, hi, u_hi, e_rest, t_contact, M, 
     while t < dur:
         rem = dur - t
         lo_t, hi_t = lo + u_lo * (t_off + t), hi + u_hi * (t_off + t)  # bounds now
-        if not limited or not _may_reach(x, V, rem, lo_t, u_lo, hi_t, u_hi, rho_M, R, L):
-            if use_map > 0.0 and t == 0.0 and abs(dur - use_map) <= 1e-12 * use_map:
-                c, e_in, loss = joint_propagate_mapped(x, V, dur, Phi, g, M, G_t, G_b, R,
-                                                       L, 0.0, 0.0, x)
-            else:
-                c, e_in, loss = _free(x, V, rem, M, G_t, G_b, R, L, x, work)
+        if not limited or not may_reach_bound(x, V, rem, lo_t, u_lo, hi_t, u_hi, M, rho_M, G_t,
+                                         G_b, R, L):
+            c, e_in, loss = _free(x, V, rem, M, G_t, G_b, R, L, x, work)
             _add(energies, c, e_in, loss)
             return
         # at or past a bound: project, impact, stick
@@ -364,18 +369,21 @@ def limited_segment(x, V, dur, t_off, lo, u_lo, hi, u_hi, e_rest, t_contact, M, 
                 continue
         # free flight that may reach a bound: find the first contact, if any
         t_hit = -1.0
+        c, e_in, loss = _free(x, V, rem, M, G_t, G_b, R, L, xt, work)
         if events < 4 * MAX_EVENTS:
-            _free(x, V, rem, M, G_t, G_b, R, L, xt, work)
             if _gap(xt, rem, lo_t, u_lo, hi_t, u_hi) > 0.0:
                 t_hit = rem
             elif hi_t < np.inf and x[1] > u_hi and xt[1] < u_hi:
                 t_hit = _peak_contact(x, V, rem, u_hi, lo_t, u_lo, hi_t, u_hi, M, G_t,
                                       G_b, R, L, xt, work)
+                c, e_in, loss = _free(x, V, rem, M, G_t, G_b, R, L, xt, work)
             elif lo_t > -np.inf and x[1] < u_lo and xt[1] > u_lo:
                 t_hit = _peak_contact(x, V, rem, u_lo, lo_t, u_lo, hi_t, u_hi, M, G_t,
                                       G_b, R, L, xt, work)
-        if t_hit < 0.0:
-            c, e_in, loss = _free(x, V, rem, M, G_t, G_b, R, L, x, work)
+                c, e_in, loss = _free(x, V, rem, M, G_t, G_b, R, L, xt, work)
+        if t_hit < 0.0:  # no contact: the end state is in xt
+            for i in range(3):
+                x[i] = xt[i]
             _add(energies, c, e_in, loss)
             return
         tau = _first_crossing(x, V, t_hit, lo_t, u_lo, hi_t, u_hi, M, G_t, G_b, R, L, xt,

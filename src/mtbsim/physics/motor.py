@@ -187,7 +187,8 @@ def joint_propagate(x, V, dt, M_eff, G_t, G_b, R, L, k_lim, b_lim, q_anchor, out
     na = max(abs(W[0, 1, 0]), abs(W[0, 0, 1]) + abs(W[0, 1, 1]) + abs(W[0, 2, 1]),
              abs(W[0, 1, 2]) + abs(W[0, 2, 2]))
     ng = abs(g0) + abs(g1) + abs(g2)
-    mu = na / ng if ng > 0.0 and na > 0.0 else 1.0
+    # scale the forcing column to the matrix (capped: a denormal forcing must not overflow)
+    mu = min(na / ng, 1e200) if ng > 0.0 and na > 0.0 else 1.0
     W[0, 0, 3] = mu * g0
     W[0, 1, 3] = mu * g1
     W[0, 2, 3] = mu * g2

@@ -34,8 +34,10 @@ from mtbsim.physics.joint_limits import (
     limit_bounds,
     limit_bounds_angle,
     limited_segment,
+    may_reach_bound,
 )
 from mtbsim.physics.linalg import wrap_angle
+from mtbsim.physics.motor import joint_propagate, joint_propagate_mapped
 from mtbsim.simulate.swimmer_run import wall_gap
 from mtbsim.simulate.swimmer_step import (
     N_STATE,
@@ -97,9 +99,17 @@ def _drive_joint(j, t, h, tau, x, q_target, rate, A, duty, seg, work, acc, en, x
         V = seg[s, 1] * A.v_supply
         for k in range(N_LIMIT_ENERGIES):
             en[k] = 0.0
-        limited_segment(x, V, dur, t_seg, lo, u_lo, hi, u_hi, A.restitution[j],
-                        A.t_contact[j], A.M_eff[j], A.G_t[j], A.G_b[j], A.resistance,
-                        A.inductance, A.Phi[j], A.g[j], h, en, xt, work)
+        M, G_t, G_b, R, L = A.M_eff[j], A.G_t[j], A.G_b[j], A.resistance, A.inductance
+        if A.limits and may_reach_bound(x, V, dur, lo + u_lo * t_seg, u_lo, hi + u_hi * t_seg,
+                                        u_hi, M, G_b / G_t * M, G_t, G_b, R, L):
+            limited_segment(x, V, dur, t_seg, lo, u_lo, hi, u_hi, A.restitution[j],
+                            A.t_contact[j], M, G_t, G_b, R, L, en, xt, work)
+        elif abs(dur - h) <= 1e-12 * h:  # a free full step: the precomputed map
+            en[0], en[1], en[2] = joint_propagate_mapped(x, V, dur, A.Phi[j], A.g[j], M, G_t,
+                                                         G_b, R, L, 0.0, 0.0, x)
+        else:
+            en[0], en[1], en[2] = joint_propagate(x, V, dur, M, G_t, G_b, R, L, 0.0, 0.0, 0.0,
+                                                  x, work)
         t_seg += dur
         if seg[s, 1] != 0.0:
             acc[10 + j] += dur
@@ -188,7 +198,7 @@ def _record(row, t0, ref, S, spec, B, gap, out):
     o_mag_yaw[row] = S.joints[2, 0]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _accumulate_gap(acc, gap):
     acc[35] = min(acc[35], gap)
     acc[36] = max(acc[36], gap)

@@ -29,7 +29,7 @@ def init_state(y0) -> SwimmerState:
     return SwimmerState(y=y, yaw=np.array([body_yaw(y[3:7])]), step=np.zeros(1, np.int64))
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", inline="always")
 def wall_gap(P, W):
     """Smallest distance (m) from the body surface to the wall after an evaluation."""
     g = W.low[2] - P.z_wall
