@@ -264,6 +264,17 @@ def may_reach_bound(x, V, dur, lo, u_lo, hi, u_hi, M, rho_M, G_t, G_b, R, L):
     current also grows at most at ``(|V| + G_b v_max) / L``. The joint's travel
     relative to a bound is then at most ``dur (v_max -+ u)`` and at most
     ``dur (v0 -+ u) + a_max dur^2 / 2`` with ``a_max = G_t I_max / M``.
+
+    Parameters
+    ----------
+    x : ndarray, shape (3,)
+        ``[q, qdot, I]`` at the segment's start.
+    V, dur : float
+        Terminal voltage (V) and segment length (s).
+    lo, u_lo, hi, u_hi : float
+        Bounds at the segment's start and their velocities (infinite: none).
+    M, rho_M, G_t, G_b, R, L : float
+        Joint inertia, ``(G_b / G_t) M``, motor gains, resistance and inductance.
     """
     v0 = x[1]
     energy = 0.5 * rho_M * v0 * v0 + 0.5 * L * x[2] * x[2] + dur * V * V / (4.0 * R)
