@@ -23,7 +23,7 @@ import pytest
 import mtbsim
 from mtbsim.app.cli import main
 from mtbsim.app.netcdf import netcdf_attribute, stream_to_netcdf
-from mtbsim.simulate.runs import CLOSED_LOOP_SERIES, COORDS, TIME
+from mtbsim.simulate.runs import CLOSED_LOOP_SERIES, COORDS, RIG_SERIES, TIME
 
 DOCS = Path(__file__).resolve().parents[1] / "docs" / "matlab.md"
 DURATION = 0.02
@@ -82,7 +82,7 @@ def dataset(path):
 def _expected_units():
     """Units of every variable of a closed-loop result, from the series definitions."""
     units = {}
-    for s in CLOSED_LOOP_SERIES:
+    for s in CLOSED_LOOP_SERIES + RIG_SERIES:
         if isinstance(s.units, str):
             units[s.name] = s.units
         else:
