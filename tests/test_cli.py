@@ -1,6 +1,7 @@
 """The command-line interface: exit codes, one-line errors, complete outputs."""
 
 import json
+import math
 import subprocess
 import sys
 
@@ -99,9 +100,11 @@ def test_sweep_writes_one_row_per_value(tmp_path):
                  "--duration", "0.6", "--out", str(out)]) == 0
     with out.open() as f:
         rows = list(csv.DictReader(f))
-    assert [r["arm.limits.lead_angle"] for r in rows] == ["0", "5 deg"]
+    # values in SI, the unit in the header
+    assert [float(r["arm.limits.lead_angle [rad]"]) for r in rows] == [0.0, 5 * math.pi / 180]
     # the literal limit deadlocks the heading loop (docs/reproduction.md)
-    assert float(rows[0]["heading_error_max_rad"]) > 3 * float(rows[1]["heading_error_max_rad"])
+    assert (float(rows[0]["heading_error_max_rad [rad]"])
+            > 3 * float(rows[1]["heading_error_max_rad [rad]"]))
 
 
 def test_sweep_rejects_a_bad_value_before_running(tmp_path, capsys):

@@ -16,5 +16,14 @@ from mtbsim.simulate.runs import SimulationError
 
 __all__ = [
     "ConfigError", "Result", "SimulationError", "__version__", "load_scenario", "preset_names",
-    "simulate", "simulate_many",
+    "run_study", "simulate", "simulate_many",
 ]
+
+
+def __getattr__(name):
+    # run_study brings in dask: imported on first use, not with the package
+    if name == "run_study":
+        from mtbsim.app.studies import run_study
+
+        return run_study
+    raise AttributeError(f"module 'mtbsim' has no attribute {name!r}")

@@ -7,6 +7,7 @@ from pathlib import Path
 
 from mtbsim import __version__
 from mtbsim.app.config import ConfigError, load_scenario, parse_assignment, preset_names
+from mtbsim.app.study import STUDY_COMMANDS, add_study_commands, study_command
 from mtbsim.simulate.runs import SimulationError
 
 MAIN_JOB = ("paper-i", "paper-ii", "msr1-bulk", "msr1-wall", "msr1-uturn")
@@ -43,6 +44,7 @@ def _parser() -> argparse.ArgumentParser:
     sw.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     sw.add_argument("--jobs", type=int, default=len(os.sched_getaffinity(0)))
 
+    add_study_commands(sub)
     sub.add_parser("presets", help="list the shipped scenario presets")
     bench = sub.add_parser("bench", help="print the benchmark table")
     bench.add_argument("--quick", action="store_true",
@@ -108,14 +110,17 @@ def main(argv: list[str] | None = None) -> int:
             _run(args.scenarios, args.out, args.set, args.duration, not args.no_figures,
                  args.jobs)
         elif args.command == "sweep":
-            from mtbsim.app.study import sweep, write_csv
+            from mtbsim.app.study import sweep, sweep_units, write_csv
 
             overrides = dict(parse_assignment(a) for a in args.set)
             if args.duration is not None:
                 overrides["simulation.duration"] = args.duration
             values = [parse_assignment(f"v={v}")[1] for v in args.values]
             rows = sweep(args.scenario, args.key, values, workers=args.jobs, **overrides)
-            print(f"{len(rows)} runs -> {write_csv(rows, args.out)}")
+            units = sweep_units(args.scenario, args.key, rows)
+            print(f"{len(rows)} runs -> {write_csv(rows, args.out, units)}")
+        elif args.command in STUDY_COMMANDS:
+            return study_command(args)
         elif args.command == "bench":
             from mtbsim.app.bench import main as bench_main
 

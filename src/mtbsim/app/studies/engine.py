@@ -1,0 +1,355 @@
+"""The study engine on dask.distributed: the same code on a laptop and on a cluster.
+
+With no scheduler address a :class:`~dask.distributed.LocalCluster` of one process
+per core (one thread each: the compiled loops are single-threaded) starts and stops
+with the study; with ``scheduler="tcp://HOST:PORT"`` the same tasks go to an
+existing cluster. A :class:`KernelWarmup` worker plugin loads the compiled kernels
+once per worker (a one-step run of each mode), never per task. A task lost with a
+killed worker is rescheduled by Dask's scheduler (``distributed.scheduler.
+allowed-failures``); the client writes each row once, when the task's result arrives.
+"""
+
+import contextlib
+import hashlib
+import json
+import math
+import os
+import socket
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import pandas as pd
+from distributed import WorkerPlugin
+
+from mtbsim.app.api import _metrics_only, _one_step, simulate
+from mtbsim.app.config import ConfigError, scenario_to_toml
+from mtbsim.app.studies import designs
+from mtbsim.app.studies.spec import Study, load_study, parse_study
+from mtbsim.app.studies.store import (
+    BOOK_COLUMNS,
+    STATUS_FAILED,
+    STATUS_OK,
+    RunStore,
+    metric_unit,
+)
+from mtbsim.app.study import flatten
+from mtbsim.model.scenario import Scenario
+from mtbsim.simulate.runs import SimulationError
+
+FLUSH_SECONDS = 2.0
+"""Finished rows are written to a new part file at most this often (and at the end)."""
+
+
+@dataclass(frozen=True)
+class Task:
+    """One run: its id, its inputs (SI) and its scenario (None: a function study)."""
+
+    run_id: str
+    point: dict
+    scenario: Scenario | None = None
+
+
+@dataclass
+class StudyResult:
+    """What :func:`run_study` returns.
+
+    Attributes
+    ----------
+    directory : Path
+        The study's output folder.
+    runs : pandas.DataFrame
+        One row per design point, in design order (inputs in SI, metrics, status).
+    executed : int
+        Runs executed by this call (0 when every run had a row already).
+    analysis : dict
+        Sensitivity or uncertainty results, and the files written.
+    """
+
+    directory: Path
+    runs: pd.DataFrame
+    executed: int
+    analysis: dict = field(default_factory=dict)
+
+
+def scenario_id(scenario: Scenario) -> str:
+    """The run id of a scenario: a hash of its resolved TOML (all values in SI)."""
+    return hashlib.sha256(scenario_to_toml(scenario).encode()).hexdigest()[:16]
+
+
+def point_id(point: dict, evaluate: Callable) -> str:
+    """The run id of a function study's point: a hash of the function's name and the
+    inputs."""
+    fn = getattr(evaluate, "func", evaluate)  # a functools.partial: its function
+    name = f"{getattr(fn, '__module__', '')}.{getattr(fn, '__qualname__', repr(fn))}"
+    text = json.dumps({"f": name, "x": point}, sort_keys=True, default=repr)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+class KernelWarmup(WorkerPlugin):
+    """Dask worker plugin: load the compiled kernels once when a worker starts.
+
+    ``setup`` runs a one-step simulation of each mode, so numba's on-disk cache is
+    loaded (or, with a cold cache, the kernels compiled) before the first task; a
+    restarted worker runs it again. ``seconds`` is the warm-up time of this worker.
+    """
+
+    name = "mtbsim-kernels"
+
+    def __init__(self, scenarios):
+        self.scenarios = tuple(_one_step(s) for s in {s.mode: s for s in scenarios}.values())
+        self.seconds = math.nan
+
+    def setup(self, worker=None):
+        """Run each one-step scenario (called by Dask on every worker)."""
+        start = time.perf_counter()
+        for scenario in self.scenarios:
+            _metrics_only(scenario)
+        self.seconds = time.perf_counter() - start
+
+    def teardown(self, worker=None):
+        """Nothing to release."""
+
+
+def _select(flat: dict, metrics: tuple) -> dict:
+    flat = {k: v for k, v in flat.items() if k not in BOOK_COLUMNS}
+    if not metrics:
+        return flat
+    return {k: v for k, v in flat.items() if any(k == m or k.startswith(m + ".")
+                                                  for m in metrics)}
+
+
+def evaluate_batch(tasks, evaluate=None, metrics=(), series_dir=None) -> list[dict]:
+    """Run a batch of tasks on a worker; one row per task (failed runs included).
+
+    A :class:`SimulationError` (or any other exception of one run) gives a row with
+    status ``failed`` and the message; wall time is measured here around each run.
+    """
+    worker = f"{socket.gethostname()}:{os.getpid()}"
+    rows = []
+    for task in tasks:
+        start = time.perf_counter()
+        row = {"run_id": task.run_id, **task.point}
+        try:
+            if evaluate is not None:
+                values = evaluate(task.point)
+            elif series_dir is not None:
+                result = simulate(task.scenario)
+                result.save(Path(series_dir) / task.run_id, figures=False)
+                values = result.metrics
+            else:
+                values = _metrics_only(task.scenario)
+            row.update(_select(flatten(values), metrics))
+            row.update(status=STATUS_OK, error="")
+        except SimulationError as exc:
+            row.update(status=STATUS_FAILED, error=str(exc))
+        except Exception as exc:  # one bad run must not stop a long study
+            row.update(status=STATUS_FAILED, error=f"{type(exc).__name__}: {exc}")
+        row.update(wall_time_s=time.perf_counter() - start, worker=worker)
+        rows.append(row)
+    return rows
+
+
+def default_workers() -> int:
+    """One worker process per core available to this process."""
+    return len(os.sched_getaffinity(0))
+
+
+@contextlib.contextmanager
+def dask_client(scheduler: str | None = None, workers: int | None = None, client=None):
+    """A Dask client: the given one, one connected to ``scheduler``, or one on a new
+    :class:`LocalCluster` of ``workers`` single-threaded processes (closed on exit)."""
+    if client is not None:
+        yield client
+        return
+    import logging
+
+    from dask.distributed import Client, LocalCluster
+
+    if scheduler is not None:
+        with Client(scheduler) as c:
+            yield c
+        return
+    with LocalCluster(n_workers=workers or default_workers(), threads_per_worker=1,
+                      processes=True, dashboard_address=None,
+                      silence_logs=logging.ERROR) as cluster, Client(cluster) as c:
+        yield c
+
+
+def _tasks(study: Study, evaluate) -> list[Task]:
+    """Every design point as a task; every scenario validated before any run."""
+    tasks = []
+    for i, point in enumerate(designs.points(study)):
+        if evaluate is not None:
+            tasks.append(Task(point_id(point, evaluate), point))
+            continue
+        try:
+            scenario = study.scenario_for(point)
+        except ConfigError as exc:
+            raise ConfigError(f"design point {i} ({_describe(point)}): {exc}") from None
+        tasks.append(Task(scenario_id(scenario), point, scenario))
+    return tasks
+
+
+def _describe(point: dict) -> str:
+    return ", ".join(f"{k} = {v:.6g}" if isinstance(v, float) else f"{k} = {v!r}"
+                     for k, v in point.items())
+
+
+def _check_metrics(study: Study) -> None:
+    """Every kept metric must exist (checked on a one-step run of the base scenario)."""
+    if not study.metrics or study.base is None:
+        return
+    known = flatten(_metrics_only(_one_step(study.base)))
+    for m in study.metrics:
+        if not any(k == m or k.startswith(m + ".") for k in known):
+            raise ConfigError(f"metrics: unknown metric {m!r} (known: "
+                              f"{', '.join(k for k in known if k not in BOOK_COLUMNS)})")
+
+
+def _units(study: Study, rows: list[dict]) -> dict:
+    units = {i.key: i.unit for i in study.inputs}
+    units.update({k: metric_unit(k) for row in rows for k in row
+                  if k not in units and k not in BOOK_COLUMNS})
+    units["wall_time_s"] = "s"
+    return units
+
+
+def _progress(total: int, enabled: bool, desc: str):
+    from tqdm import tqdm
+
+    return tqdm(total=total, unit="run", desc=desc, disable=not enabled or total == 0,
+                file=sys.stderr, dynamic_ncols=True, smoothing=0.1)
+
+
+def execute(tasks: list[Task], store: RunStore, study: Study, *, evaluate=None,
+            scheduler=None, workers=None, client=None, progress=True,
+            series_dir=None) -> int:
+    """Run the tasks that have no row yet on Dask, appending rows as they finish.
+
+    Returns
+    -------
+    int
+        The number of runs executed.
+    """
+    done = store.finished()
+    pending = list({t.run_id: t for t in tasks if t.run_id not in done}.values())
+    if not pending:
+        return 0
+    batches = [pending[i:i + study.batch] for i in range(0, len(pending), study.batch)]
+    buffer: list[dict] = []
+    executed = 0
+    with dask_client(scheduler, workers, client) as c:
+        from dask.distributed import as_completed
+
+        if evaluate is None:
+            c.register_plugin(KernelWarmup([t.scenario for t in pending]),
+                              name=KernelWarmup.name)
+        bar = _progress(len(pending), progress, study.name)
+        futures = c.map(evaluate_batch, batches, evaluate=evaluate, metrics=study.metrics,
+                        series_dir=series_dir, pure=False)
+        batch_of = {f.key: b for f, b in zip(futures, batches, strict=True)}
+        last = time.monotonic()
+        try:
+            for future in as_completed(futures):
+                try:
+                    rows = future.result()
+                except Exception as exc:  # e.g. KilledWorker after allowed failures
+                    rows = [{"run_id": t.run_id, **t.point, "status": STATUS_FAILED,
+                             "error": f"{type(exc).__name__}: {exc}",
+                             "wall_time_s": math.nan, "worker": ""}
+                            for t in batch_of[future.key]]
+                future.release()
+                buffer.extend(rows)
+                executed += len(rows)
+                bar.update(len(rows))
+                if time.monotonic() - last >= FLUSH_SECONDS:
+                    store.append(buffer, _units(study, buffer))
+                    buffer, last = [], time.monotonic()
+        finally:
+            bar.close()
+            store.append(buffer, _units(study, buffer))
+            c.cancel([f for f in futures if not f.done()])
+    return executed
+
+
+def compact(store: RunStore) -> None:
+    """Merge the part files into one (written before the old parts are removed)."""
+    parts = store.parts()
+    if len(parts) < 2:
+        return
+    table = store.read()
+    units = store.units()
+    store.append(table.to_dict("records"), units)
+    for part in parts:
+        part.unlink()
+
+
+def design_table(tasks: list[Task], store: RunStore) -> pd.DataFrame:
+    """One row per design point, in design order, joined with its run's row."""
+    runs = store.read().drop_duplicates("run_id", keep="last")
+    order = pd.DataFrame([{"run_id": t.run_id, **t.point} for t in tasks])
+    inputs = [c for c in order.columns if c != "run_id"]
+    return order.merge(runs.drop(columns=[c for c in inputs if c in runs.columns]),
+                       on="run_id", how="left")
+
+
+def run_study(study, out: str | Path | None = None, *, scheduler: str | None = None,
+              workers: int | None = None, client=None, evaluate: Callable | None = None,
+              progress: bool = True, analyse: bool = True) -> StudyResult:
+    """Run a study on Dask: every design point once, resuming what is finished.
+
+    Parameters
+    ----------
+    study : str, Path, dict or Study
+        A study file, a study tree (as read from TOML) or a parsed :class:`Study`.
+    out : path, optional
+        Output folder; default ``results/<study name>``. Holds ``runs.parquet``
+        and the analysis files.
+    scheduler : str, optional
+        Address of a running Dask scheduler (``tcp://HOST:PORT``). Default: a local
+        cluster of ``workers`` processes, started and stopped here.
+    workers : int, optional
+        Processes of the local cluster; default: one per core.
+    client : dask.distributed.Client, optional
+        Use this client (its cluster stays up).
+    evaluate : callable, optional
+        ``evaluate(point) -> {metric: value}`` in place of a simulation (``point``:
+        ``{key: value}``); the study then needs no scenario. Must be picklable.
+    progress : bool
+        Show a progress bar with an ETA on stderr.
+    analyse : bool
+        Write the sensitivity (sobol, morris) or uncertainty (random, lhs) analysis.
+
+    Raises
+    ------
+    ConfigError
+        For a bad study, before any run starts.
+    """
+    if isinstance(study, str | Path):
+        study = load_study(study, with_scenario=evaluate is None)
+    elif isinstance(study, dict):
+        study = parse_study(study, with_scenario=evaluate is None)
+    directory = Path(out) if out is not None else Path("results") / study.name
+    tasks = _tasks(study, evaluate)
+    if evaluate is None:
+        _check_metrics(study)
+    store = RunStore(directory)
+    directory.mkdir(parents=True, exist_ok=True)
+    if study.source:
+        (directory / "study.toml").write_text(study.source, encoding="utf-8")
+    series_dir = directory / "runs" if study.series else None
+    executed = execute(tasks, store, study, evaluate=evaluate, scheduler=scheduler,
+                       workers=workers, client=client, progress=progress,
+                       series_dir=series_dir)
+    if executed:
+        compact(store)
+    runs = design_table(tasks, store)
+    analysis = {}
+    if analyse:
+        from mtbsim.app.studies.analysis import analyse_study
+
+        analysis = analyse_study(study, runs, directory)
+    return StudyResult(directory, runs, executed, analysis)

@@ -1,0 +1,273 @@
+"""Multi-objective gain tuning (optuna, NSGA-II) with trials run on the Dask cluster.
+
+The study file's ``[inputs]`` are the tuned coefficients (``uniform`` or
+``loguniform`` ranges), ``[tune]`` names the objectives (minimised) and the number of
+trials. The optuna storage is ``DIR/tune.db`` (SQLite): running the same file again
+resumes (a trial that was in flight when the process stopped is marked failed and
+replaced). Trials are asked for on the client and evaluated by the same task function
+as a study, as many in flight as the cluster has worker threads (plus one each), and
+their rows go to ``DIR/runs.parquet`` like any study's.
+
+Outputs: ``front.csv`` (the Pareto front), ``pareto.png`` (every trial, the front and
+the reference scenarios) and, for each reference scenario, the front member that beats
+it on every objective by the largest worst-case factor, as a resolved scenario file
+``chosen/<base>-tuned-vs-<reference>.toml``.
+"""
+
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from matplotlib.figure import Figure
+
+from mtbsim.app.config import ConfigError, load_scenario, scenario_to_toml
+from mtbsim.app.studies.engine import (
+    KernelWarmup,
+    Task,
+    dask_client,
+    evaluate_batch,
+    scenario_id,
+)
+from mtbsim.app.studies.spec import Study, load_study, lookup, parse_study
+from mtbsim.app.studies.store import STATUS_OK, RunStore, metric_unit
+
+
+@dataclass
+class TuneResult:
+    """What :func:`run_tuning` returns: the folder, the trials run by this call, the
+    Pareto front (list of dicts), the references' objectives and the chosen files."""
+
+    directory: Path
+    executed: int
+    front: list = field(default_factory=list)
+    references: dict = field(default_factory=dict)
+    chosen: dict = field(default_factory=dict)
+
+
+def _distributions(study: Study) -> dict:
+    import optuna
+
+    out = {}
+    for inp in study.inputs:
+        d = inp.distribution
+        if d is None or d.kind not in ("uniform", "loguniform") or d.relative:
+            raise ConfigError(f"inputs.{inp.key}: tuning takes a uniform or loguniform "
+                              "range in absolute values")
+        out[inp.key] = optuna.distributions.FloatDistribution(
+            d.params["low"], d.params["high"], log=d.kind == "loguniform")
+    return out
+
+
+def _sampler(study: Study):
+    import optuna
+
+    t = study.tune
+    if t.sampler == "tpe":
+        return optuna.samplers.TPESampler(seed=t.seed)
+    return optuna.samplers.NSGAIISampler(population_size=t.population, seed=t.seed)
+
+
+def _objectives(row: dict, names) -> list[float] | None:
+    if row["status"] != STATUS_OK:
+        return None
+    values = [float(row.get(n, math.nan)) for n in names]
+    return values if all(math.isfinite(v) for v in values) else None
+
+
+def dominates(a, b) -> bool:
+    """True if ``a`` is no worse than ``b`` on every objective and better on one."""
+    return all(x <= y for x, y in zip(a, b, strict=True)) and any(
+        x < y for x, y in zip(a, b, strict=True))
+
+
+def choose(front: list, reference: list) -> dict | None:
+    """The front member that beats ``reference`` on every objective by the largest
+    worst-case factor (smallest ``max_i f_i / ref_i``); None if none beats it."""
+    better = [m for m in front if all(v < r for v, r in zip(m["values"], reference,
+                                                             strict=True))]
+    if not better:
+        return None
+    return min(better, key=lambda m: max(v / r for v, r in zip(m["values"], reference,
+                                                              strict=True)))
+
+
+def pareto_figure(trials, front, references: dict, names, path: Path) -> Path:
+    """Every finished trial, the Pareto front and the reference scenarios (log axes)."""
+    fig = Figure(figsize=(6.4, 4.6), layout="constrained")
+    ax = fig.subplots()
+    pts = np.array([t["values"] for t in trials])
+    if len(pts):
+        ax.scatter(pts[:, 0], pts[:, 1], s=8, color="0.7", label=f"{len(pts)} trials")
+    fr = np.array(sorted(m["values"] for m in front))
+    if len(fr):
+        ax.plot(fr[:, 0], fr[:, 1], "o-", color="C0", ms=4, label="Pareto front")
+    for (name, values), marker in zip(references.items(), "s^vD", strict=False):
+        ax.plot(*values[:2], marker, ms=9, color="C3", label=name, mfc="none", mew=2)
+    ax.set(xscale="log", yscale="log", xlabel=f"{names[0]} ({metric_unit(names[0])})",
+           ylabel=f"{names[1]} ({metric_unit(names[1])})", title="gain tuning")
+    ax.legend(fontsize=8)
+    fig.savefig(path, dpi=110, pil_kwargs={"compress_level": 1})
+    return path
+
+
+def _point(trial, study: Study) -> dict:
+    return {inp.key: float(trial.params[inp.key]) for inp in study.inputs}
+
+
+def run_tuning(study, out: str | Path | None = None, *, scheduler: str | None = None,
+               workers: int | None = None, client=None, trials: int | None = None,
+               progress: bool = True) -> TuneResult:
+    """Tune the study's inputs over its ``[tune]`` objectives; resumable.
+
+    Parameters
+    ----------
+    study : str, Path, dict or Study
+        A study file with a ``[tune]`` table.
+    out : path, optional
+        Output folder (default ``results/<study name>``); holds ``tune.db``.
+    scheduler, workers, client
+        As for :func:`mtbsim.app.studies.run_study`.
+    trials : int, optional
+        Total number of trials (default: the file's ``tune.trials``).
+    progress : bool
+        Progress bar on stderr.
+    """
+    import optuna
+    from dask.distributed import as_completed
+
+    from mtbsim.app.studies.engine import _progress
+
+    if isinstance(study, str | Path):
+        study = load_study(study)
+    elif isinstance(study, dict):
+        study = parse_study(study)
+    if study.tune is None:
+        raise ConfigError("tune: the study file has no [tune] table")
+    names = study.tune.objectives
+    dists = _distributions(study)
+    refs = {r: load_scenario(r, **study.overrides) for r in study.tune.references}
+    for r, sc in refs.items():  # the references must be comparable: same tuned keys
+        for key in dists:
+            try:
+                lookup(sc, key)
+            except KeyError:
+                raise ConfigError(f"tune.references: {r} has no {key}") from None
+    directory = Path(out) if out is not None else Path("results") / study.name
+    directory.mkdir(parents=True, exist_ok=True)
+    if study.source:
+        (directory / "study.toml").write_text(study.source, encoding="utf-8")
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    storage = f"sqlite:///{(directory / 'tune.db').resolve()}"
+    ostudy = optuna.create_study(study_name=study.name, storage=storage,
+                                 directions=["minimize"] * len(names),
+                                 sampler=_sampler(study), load_if_exists=True)
+    state = optuna.trial.TrialState
+    for t in ostudy.get_trials(deepcopy=False, states=(state.RUNNING,)):
+        ostudy.tell(t.number, state=state.FAIL)  # in flight when the last run stopped
+    if not ostudy.get_trials(deepcopy=False):  # start the search from the references
+        for sc in refs.values():
+            params = {k: float(lookup(sc, k)) for k in dists}
+            if all(d.low <= params[k] <= d.high for k, d in dists.items()):
+                ostudy.enqueue_trial(params)
+    target = trials if trials is not None else study.tune.trials
+    store = RunStore(directory)
+    ref_file = directory / "references.json"
+    ref_values = json.loads(ref_file.read_text()) if ref_file.is_file() else {}
+    executed = 0
+    finished = len(ostudy.get_trials(deepcopy=False, states=(state.COMPLETE, state.FAIL)))
+    with dask_client(scheduler, workers, client) as c:
+        c.register_plugin(KernelWarmup([study.base]), name=KernelWarmup.name)
+        missing = {r: sc for r, sc in refs.items() if r not in ref_values}
+        ref_futures = {r: c.submit(evaluate_batch, [Task(scenario_id(sc), {}, sc)],
+                                   metrics=names, pure=False) for r, sc in missing.items()}
+        slots = sum(w.get("nthreads", 1) for w in c.scheduler_info()["workers"].values())
+        inflight: dict = {}
+        bar = _progress(max(target - finished, 0), progress, study.name)
+
+        def submit():
+            trial = ostudy.ask(dists)
+            point = _point(trial, study)
+            scenario = study.scenario_for(point)
+            task = Task(scenario_id(scenario), {"trial": trial.number, **point}, scenario)
+            future = c.submit(evaluate_batch, [task], metrics=names, pure=False)
+            inflight[future.key] = (trial, future)
+            return future
+
+        pool = as_completed([submit() for _ in range(min(slots + 1, target - finished))])
+        try:
+            for future in pool:
+                (row,) = future.result()
+                trial, _ = inflight.pop(future.key)
+                values = _objectives(row, names)
+                if values is None:
+                    ostudy.tell(trial, state=state.FAIL)
+                else:
+                    ostudy.tell(trial, values)
+                store.append([row], {**{i.key: i.unit for i in study.inputs},
+                                     **{n: metric_unit(n) for n in names}})
+                executed += 1
+                finished += 1
+                bar.update(1)
+                if finished + len(inflight) < target:
+                    pool.add(submit())
+        finally:
+            bar.close()
+            c.cancel([f for _, f in inflight.values()])
+            for trial, _ in inflight.values():
+                ostudy.tell(trial, state=state.FAIL)
+        for r, f in ref_futures.items():
+            (row,) = f.result()
+            ref_values[r] = _objectives(row, names)
+    ref_file.write_text(json.dumps(ref_values, indent=2), encoding="utf-8")
+    return _write_outputs(study, ostudy, directory, names, ref_values, executed)
+
+
+def write_chosen(study: Study, member: dict, folder: Path, reference: str) -> Path:
+    """Write a front member as a resolved scenario file (all values in SI) named
+    ``<base>-tuned-vs-<reference>``; it re-simulates to the member's objectives."""
+    name = f"{study.base.name}-tuned-vs-{reference}"
+    scenario = study.scenario_for({i.key: float(member["params"][i.key])
+                                   for i in study.inputs})
+    scenario = scenario.model_copy(update={
+        "name": name, "description": f"{study.base.name} with the gains of trial "
+        f"{member['number']} of tuning study {study.name!r}: beats {reference} on "
+        + ", ".join(study.tune.objectives)})
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / f"{name}.toml"
+    tmp = path.with_suffix(".toml.tmp")
+    tmp.write_text(scenario_to_toml(scenario), encoding="utf-8")
+    tmp.replace(path)
+    return path
+
+
+def _write_outputs(study, ostudy, directory, names, ref_values, executed) -> TuneResult:
+    import optuna
+
+    complete = ostudy.get_trials(deepcopy=False,
+                                 states=(optuna.trial.TrialState.COMPLETE,))
+    trials = [{"number": t.number, "params": t.params, "values": list(t.values)}
+              for t in complete]
+    front = sorted(({"number": t.number, "params": t.params, "values": list(t.values)}
+                    for t in ostudy.best_trials), key=lambda m: m["values"])
+    keys = [i.key for i in study.inputs]
+    lines = [",".join(["trial", *(f"{n} [{metric_unit(n)}]" for n in names),
+                       *(f"{k} [{i.unit}]" for k, i in zip(keys, study.inputs,
+                                                          strict=True))])]
+    lines += [",".join(map(repr, [m["number"], *m["values"], *(m["params"][k]
+                                                                for k in keys)]))
+              for m in front]
+    (directory / "front.csv").write_text("\n".join(lines) + "\n", encoding="utf-8")
+    refs = {r: v for r, v in ref_values.items() if v is not None}
+    pareto_figure(trials, front, refs, names, directory / "pareto.png")
+    chosen = {}
+    for r, values in refs.items():
+        member = choose(front, values)
+        if member is None:
+            continue
+        path = write_chosen(study, member, directory / "chosen", r)
+        chosen[r] = {"file": str(path), "trial": member["number"],
+                     "values": member["values"], "reference": values}
+    (directory / "chosen.json").write_text(json.dumps(chosen, indent=2), encoding="utf-8")
+    return TuneResult(directory, executed, front, refs, chosen)
