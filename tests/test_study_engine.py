@@ -36,7 +36,7 @@ def client():
     from dask.distributed import Client, LocalCluster
 
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                      dashboard_address=None, silence_logs=logging.ERROR) as cluster, \
+                      dashboard_address=":0", silence_logs=logging.ERROR) as cluster, \
             Client(cluster) as c:
         yield c
 
@@ -188,3 +188,56 @@ def test_morris_ranks_the_inputs_and_monte_carlo_gives_probabilities(tmp_path, c
     assert lo < 0.5 < hi
     assert stats["quantiles"]["0.5"] == pytest.approx(0.0, abs=0.1)
     assert np.isfinite(stats["std"]) and (tmp_path / "mc" / "ecdf.png").is_file()
+
+
+TUNE = {
+    "name": "tiny-tune", "scenario": "paper-i",
+    "overrides": {"simulation.duration": 0.005},
+    "inputs": {"control.gains.K_p31": {"distribution": "loguniform", "low": 0.1,
+                                       "high": 100.0},
+               "control.gains.K_px": {"distribution": "loguniform", "low": 10.0,
+                                      "high": 1e5}},
+    "tune": {"trials": 5, "population": 4, "references": ["paper-i", "paper-ii"]},
+}
+
+
+def test_tuning_resumes_and_a_chosen_set_resimulates_to_its_objectives(tmp_path, client):
+    import optuna
+
+    from mtbsim.app.studies import parse_study
+    from mtbsim.app.studies.tuning import run_tuning, write_chosen
+
+    first = run_tuning(TUNE, tmp_path, client=client, progress=False)
+    assert first.executed == 5
+    more = run_tuning(TUNE, tmp_path, client=client, progress=False, trials=7)
+    assert more.executed == 2
+    stored = optuna.load_study(study_name="tiny-tune",
+                               storage=f"sqlite:///{tmp_path / 'tune.db'}")
+    trials = stored.get_trials(states=(optuna.trial.TrialState.COMPLETE,))
+    assert len(trials) == 7
+    # the search starts from the references' gains
+    assert trials[0].params["control.gains.K_p31"] == 15.9256
+    assert len(read_runs(tmp_path)) == 7
+    assert set(first.references) == {"paper-i", "paper-ii"}
+    assert (tmp_path / "pareto.png").is_file()
+    front_csv = (tmp_path / "front.csv").read_text().splitlines()
+    assert len(front_csv) == len(more.front) + 1
+    assert "heading_error_rms_rad [rad]" in front_csv[0]
+    member = more.front[0]
+    path = write_chosen(parse_study(TUNE), member, tmp_path / "chosen", "test")
+    metrics = mtbsim.simulate(mtbsim.load_scenario(path)).metrics
+    assert [metrics["heading_error_rms_rad"], metrics["electrical_energy_J"]] == \
+        member["values"]
+
+
+def test_choose_takes_the_member_with_the_largest_worst_case_gain():
+    from mtbsim.app.studies.tuning import choose, dominates
+
+    front = [{"values": [1.0, 9.0]}, {"values": [2.0, 2.0]}, {"values": [9.0, 1.0]}]
+    assert choose(front, [10.0, 10.0]) == front[1]
+    assert choose(front, [1.5, 1.5]) is None
+    assert dominates([1.0, 1.0], [1.0, 2.0]) and not dominates([1.0, 2.0], [1.0, 2.0])
+
+
+def test_run_study_is_exported():
+    assert mtbsim.run_study is run_study

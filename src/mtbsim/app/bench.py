@@ -131,6 +131,76 @@ def batch(rows: list, n_runs: int = 8) -> None:
                      "x"))
 
 
+def _execute_time(client, tasks, study, evaluate=None) -> float:
+    """Best wall time of running ``tasks`` on ``client`` into a scratch folder."""
+    from mtbsim.app.studies.engine import execute
+    from mtbsim.app.studies.store import RunStore
+
+    def once():
+        with tempfile.TemporaryDirectory() as tmp:
+            execute(tasks, RunStore(tmp), study, evaluate=evaluate, client=client,
+                    progress=False)
+
+    return _best(once, repeat=2)
+
+
+def _noop(point) -> dict:
+    return {}
+
+
+def studies(rows: list, n_runs: int = 8, duration: float = 1.0) -> None:
+    """The study engine on dask: 1 and all workers against ``simulate_many`` on the same
+    ``paper-i`` runs, the per-task overhead, the cluster start and a worker's warm-up."""
+    import logging
+
+    from dask.distributed import Client, LocalCluster
+
+    from mtbsim.app.studies import parse_study
+    from mtbsim.app.studies.engine import KernelWarmup, design_tasks
+
+    study = parse_study({"scenario": "paper-i", "design": {"kind": "grid"},
+                         "overrides": {"simulation.duration": duration},
+                         "metrics": ["heading_error_rms_rad", "electrical_energy_J"],
+                         "inputs": {"control.gains.K_p31": [10.0 + i for i in range(n_runs)]}})
+    tasks = design_tasks(study, None)
+    noop = parse_study({"design": {"kind": "grid"},
+                        "inputs": {"x": [float(i) for i in range(200)]}}, with_scenario=False)
+    noop_tasks = design_tasks(noop, _noop)
+    scenarios = [t.scenario for t in tasks]
+    simulate_many(scenarios[:1], workers=1, keep_series=False)  # warm this process
+    cores = len(os.sched_getaffinity(0))
+    many = n_runs / _best(lambda: simulate_many(scenarios, workers=cores,
+                                                keep_series=False), repeat=2)
+    rates = {}
+    for workers in sorted({1, cores}):
+        t0 = time.perf_counter()
+        with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                          dashboard_address=":0", silence_logs=logging.ERROR) as cluster, \
+                Client(cluster) as client:
+            started = time.perf_counter() - t0
+            t0 = time.perf_counter()
+            client.register_plugin(KernelWarmup(scenarios), name=KernelWarmup.name)
+            registered = time.perf_counter() - t0
+            own = client.run(lambda dask_worker: dask_worker.plugins[KernelWarmup.name]
+                             .seconds)
+            rates[workers] = n_runs / _execute_time(client, tasks, study)
+            label = f"study, {n_runs} paper-i runs of {duration:g} s, {workers} worker(s)"
+            rows.append((label, rates[workers], "runs/s"))
+            if workers == 1:
+                per_task = _execute_time(client, noop_tasks, noop, _noop) / len(noop_tasks)
+                rows.append(("study: per-task overhead (200 no-op tasks, 1 worker)",
+                             per_task * 1e3, "ms"))
+                rows.append(("study: local cluster start, 1 worker", started, "s"))
+                rows.append(("study: worker warm-up in the plugin (cache warm)",
+                             max(own.values()), "s"))
+                rows.append(("study: warm-up plugin registered, end to end", registered,
+                             "s"))
+    rows.append((f"simulate_many, the same {n_runs} runs, {cores} cores", many, "runs/s"))
+    if cores > 1:
+        rows.append((f"study speed-up, {cores} workers over 1", rates[cores] / rates[1], "x"))
+        rows.append((f"study on {cores} workers / simulate_many", rates[cores] / many, "x"))
+
+
 def _run_measured(cmd) -> tuple[float, float]:
     """Wall time (s) and peak resident memory (MB) of one child process."""
     t0 = time.perf_counter()
@@ -174,23 +244,34 @@ def main(argv=None) -> int:
                         help="simulated window of the naive port, s")
     parser.add_argument("--quick", action="store_true",
                         help="skip the batch, memory and start-up measurements")
+    parser.add_argument("--studies", action="store_true",
+                        help="only the study-engine measurements")
     args = parser.parse_args(argv)
     rows: list = []
+    if args.studies:
+        studies(rows)
+        _print(rows)
+        return 0
     kernels(rows)
     free_swimming(rows)
     per = closed_loop(rows)
     naive_port(rows, per, args.port_window)
     if not args.quick:
         batch(rows)
+        studies(rows)
         long_run_memory(rows)
         startup(rows)
+    _print(rows)
+    return 0
+
+
+def _print(rows: list) -> None:
     load = os.getloadavg()[0]
     print(f"mtbsim {__version__} | {platform.machine()} {_cpu()} | "
           f"{len(os.sched_getaffinity(0))} cores | Python {platform.python_version()} | "
           f"load {load:.2f}")
     for label, value, unit in rows:
         print(f"{label:<66} {value:12.4g} {unit}")
-    return 0
 
 
 def _cpu() -> str:

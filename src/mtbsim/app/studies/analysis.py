@@ -101,14 +101,24 @@ def _save(fig: Figure, path: Path) -> Path:
     return path
 
 
+def _panels(n: int, width: float = 4.2, height: float = 3.5):
+    """A figure with ``n`` panels, at most three per row (unused ones hidden)."""
+    cols = min(3, n)
+    rows = math.ceil(n / cols)
+    fig = Figure(figsize=(width * cols, height * rows), layout="constrained")
+    axes = np.atleast_1d(fig.subplots(rows, cols)).ravel()
+    for ax in axes[n:]:
+        ax.set_visible(False)
+    return fig, axes[:n]
+
+
 def _label(key: str) -> str:
     return key.rsplit(".", 1)[-1] if "[" not in key else key.split(".", 1)[-1]
 
 
 def sobol_figure(study: Study, indices: dict, path: Path) -> Path:
     """Bar figure of S1 and ST with confidence intervals, one panel per metric."""
-    fig = Figure(figsize=(4.2 * len(indices), 3.6), layout="constrained")
-    axes = np.atleast_1d(fig.subplots(1, len(indices)))
+    fig, axes = _panels(len(indices))
     keys = [i.key for i in study.inputs]
     x = np.arange(len(keys))
     for ax, (metric, table) in zip(axes, indices.items(), strict=True):
@@ -126,8 +136,7 @@ def sobol_figure(study: Study, indices: dict, path: Path) -> Path:
 
 def morris_figure(indices: dict, path: Path) -> Path:
     """mu* against sigma, one panel per metric."""
-    fig = Figure(figsize=(4.2 * len(indices), 3.6), layout="constrained")
-    axes = np.atleast_1d(fig.subplots(1, len(indices)))
+    fig, axes = _panels(len(indices))
     for ax, (metric, table) in zip(axes, indices.items(), strict=True):
         for key, v in table.items():
             ax.errorbar(v["mu_star"], v["sigma"], xerr=v["mu_star_conf"], fmt="o")
@@ -138,8 +147,7 @@ def morris_figure(indices: dict, path: Path) -> Path:
 
 def ecdf_figure(study: Study, runs: pd.DataFrame, stats: dict, path: Path) -> Path:
     """Empirical CDF of each metric, with its threshold."""
-    fig = Figure(figsize=(4.2 * len(stats), 3.4), layout="constrained")
-    axes = np.atleast_1d(fig.subplots(1, len(stats)))
+    fig, axes = _panels(len(stats), height=3.3)
     ok = runs["status"] == STATUS_OK
     for ax, (metric, entry) in zip(axes, stats.items(), strict=True):
         y = np.sort(runs.loc[ok, metric].to_numpy(float))

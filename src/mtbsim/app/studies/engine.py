@@ -172,13 +172,14 @@ def dask_client(scheduler: str | None = None, workers: int | None = None, client
         with Client(scheduler) as c:
             yield c
         return
+    # ":0": any free port for the scheduler's web server (8787 may be another study's)
     with LocalCluster(n_workers=workers or default_workers(), threads_per_worker=1,
-                      processes=True, dashboard_address=None,
+                      processes=True, dashboard_address=":0",
                       silence_logs=logging.ERROR) as cluster, Client(cluster) as c:
         yield c
 
 
-def _tasks(study: Study, evaluate) -> list[Task]:
+def design_tasks(study: Study, evaluate) -> list[Task]:
     """Every design point as a task; every scenario validated before any run."""
     tasks = []
     for i, point in enumerate(designs.points(study)):
@@ -333,7 +334,7 @@ def run_study(study, out: str | Path | None = None, *, scheduler: str | None = N
     elif isinstance(study, dict):
         study = parse_study(study, with_scenario=evaluate is None)
     directory = Path(out) if out is not None else Path("results") / study.name
-    tasks = _tasks(study, evaluate)
+    tasks = design_tasks(study, evaluate)
     if evaluate is None:
         _check_metrics(study)
     store = RunStore(directory)

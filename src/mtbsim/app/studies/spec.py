@@ -373,7 +373,7 @@ def parse_study(tree: dict, *, name: str = "study", base_dir: Path | None = None
     _check_keys(tree, _TOP_KEYS, "")
     design_table = tree.get("design", {})
     _check_keys(design_table, _DESIGN_KEYS, "design")
-    design = design_table.get("kind", "grid")
+    design = design_table.get("kind", "random" if "tune" in tree else "grid")
     if design not in DESIGNS:
         _fail("design.kind", f"unknown design {design!r} (known: {', '.join(DESIGNS)})")
     scenario, base, overrides = None, None, tree.get("overrides", {})
