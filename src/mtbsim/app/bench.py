@@ -141,14 +141,14 @@ def _execute_time(client, tasks, study, evaluate=None) -> float:
             execute(tasks, RunStore(tmp), study, evaluate=evaluate, client=client,
                     progress=False)
 
-    return _best(once, repeat=2)
+    return _best(once, repeat=3)
 
 
 def _noop(point) -> dict:
     return {}
 
 
-def studies(rows: list, n_runs: int = 8, duration: float = 1.0) -> None:
+def studies(rows: list, n_runs: int = 16, duration: float = 1.0) -> None:
     """The study engine on dask: 1 and all workers against ``simulate_many`` on the same
     ``paper-i`` runs, the per-task overhead, the cluster start and a worker's warm-up."""
     import logging

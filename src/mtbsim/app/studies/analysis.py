@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
+from matplotlib.ticker import MaxNLocator
 from SALib.analyze import morris as morris_analyze
 from SALib.analyze import sobol as sobol_analyze
 
@@ -34,9 +35,11 @@ def metric_columns(study: Study, runs: pd.DataFrame) -> list[str]:
 def sobol_indices(study: Study, runs: pd.DataFrame, metric: str) -> dict:
     """First- and total-order Sobol indices with 95 % confidence intervals."""
     y = runs[metric].to_numpy(float)
+    # SALib draws its bootstrap unseeded for seed 0: derive a non-zero seed
+    seed = int(np.random.default_rng(study.seed).integers(1, 2**31))
     res = sobol_analyze.analyze(designs.unit_problem(study), y,
                                 calc_second_order=study.second_order, conf_level=0.95,
-                                seed=study.seed)
+                                seed=seed)
     return {inp.key: {"S1": float(res["S1"][i]), "S1_conf": float(res["S1_conf"][i]),
                       "ST": float(res["ST"][i]), "ST_conf": float(res["ST_conf"][i])}
             for i, inp in enumerate(study.inputs)}
@@ -160,6 +163,8 @@ def ecdf_figure(study: Study, runs: pd.DataFrame, stats: dict, path: Path) -> Pa
             ax.legend(fontsize=8)
         ax.set(xlabel=f"{metric} ({entry['unit']})", ylabel="fraction of runs",
                title=f"{len(y)} runs")
+        ax.xaxis.set_major_locator(MaxNLocator(4))
+        ax.ticklabel_format(axis="x", style="sci", scilimits=(-2, 3))
     return _save(fig, path)
 
 

@@ -254,18 +254,19 @@ def execute(tasks: list[Task], store: RunStore, study: Study, *, evaluate=None,
         batch_of = {f.key: b for f, b in zip(futures, batches, strict=True)}
         last = time.monotonic()
         try:
-            for future in as_completed(futures):
-                try:
-                    rows = future.result()
-                except Exception as exc:  # e.g. KilledWorker after allowed failures
-                    rows = [{"run_id": t.run_id, **t.point, "status": STATUS_FAILED,
-                             "error": f"{type(exc).__name__}: {exc}",
-                             "wall_time_s": math.nan, "worker": ""}
-                            for t in batch_of[future.key]]
-                future.release()
-                buffer.extend(rows)
-                executed += len(rows)
-                bar.update(len(rows))
+            done = as_completed(futures, with_results=True, raise_errors=False)
+            for finished in done.batches():
+                for future, rows in finished:
+                    if future.status != "finished":  # e.g. KilledWorker, retries spent
+                        exc = future.exception()
+                        rows = [{"run_id": t.run_id, **t.point, "status": STATUS_FAILED,
+                                 "error": f"{type(exc).__name__}: {exc}",
+                                 "wall_time_s": math.nan, "worker": ""}
+                                for t in batch_of[future.key]]
+                    future.release()
+                    buffer.extend(rows)
+                    executed += len(rows)
+                    bar.update(len(rows))
                 if time.monotonic() - last >= FLUSH_SECONDS:
                     store.append(buffer, _units(study, buffer))
                     buffer, last = [], time.monotonic()
