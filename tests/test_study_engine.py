@@ -241,3 +241,14 @@ def test_choose_takes_the_member_with_the_largest_worst_case_gain():
 
 def test_run_study_is_exported():
     assert mtbsim.run_study is run_study
+
+
+def test_per_run_results_on_request(tmp_path, client):
+    tree = {"scenario": "paper-i", "metrics": ["heading_error_rms_rad"],
+            "overrides": {"simulation.duration": 0.005}, "design": {"kind": "grid"},
+            "inputs": {"control.gains.K_p31": [5.0]}, "output": {"series": True}}
+    res = run_study(tree, tmp_path, client=client, progress=False)
+    run_dir = tmp_path / "runs" / res.runs["run_id"].iloc[0]
+    loaded = mtbsim.Result.load(run_dir)
+    assert loaded.metrics["heading_error_rms_rad"] == res.runs["heading_error_rms_rad"].iloc[0]
+    assert "swimmer_yaw" in loaded.dataset

@@ -235,8 +235,8 @@ def execute(tasks: list[Task], store: RunStore, study: Study, *, evaluate=None,
     int
         The number of runs executed.
     """
-    done = store.finished()
-    pending = list({t.run_id: t for t in tasks if t.run_id not in done}.values())
+    finished_ids = store.finished()
+    pending = list({t.run_id: t for t in tasks if t.run_id not in finished_ids}.values())
     if not pending:
         return 0
     batches = [pending[i:i + study.batch] for i in range(0, len(pending), study.batch)]
@@ -254,8 +254,8 @@ def execute(tasks: list[Task], store: RunStore, study: Study, *, evaluate=None,
         batch_of = {f.key: b for f, b in zip(futures, batches, strict=True)}
         last = time.monotonic()
         try:
-            done = as_completed(futures, with_results=True, raise_errors=False)
-            for finished in done.batches():
+            pool = as_completed(futures, with_results=True, raise_errors=False)
+            for finished in pool.batches():
                 for future, rows in finished:
                     if future.status != "finished":  # e.g. KilledWorker, retries spent
                         exc = future.exception()
