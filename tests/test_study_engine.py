@@ -252,3 +252,14 @@ def test_per_run_results_on_request(tmp_path, client):
     loaded = mtbsim.Result.load(run_dir)
     assert loaded.metrics["heading_error_rms_rad"] == res.runs["heading_error_rms_rad"].iloc[0]
     assert "swimmer_yaw" in loaded.dataset
+
+
+def test_the_cli_runs_a_study_on_an_existing_scheduler(study_file, tmp_path, client):
+    out = tmp_path / "out"
+    assert main(["study", str(study_file), "--out", str(out), "--no-progress",
+                 "--scheduler", client.scheduler.address]) == 0
+    runs = read_runs(out)
+    assert len(runs) == 6 and (runs["status"] == "ok").all()
+    # the cluster's own workers ran them
+    pids = {int(w.split(":")[-1]) for w in runs["worker"]}
+    assert pids <= set(client.run(os.getpid).values())
