@@ -131,17 +131,22 @@ def batch(rows: list, n_runs: int = 8) -> None:
                      "x"))
 
 
-def _execute_time(client, tasks, study, evaluate=None) -> float:
-    """Best wall time of running ``tasks`` on ``client`` into a scratch folder."""
+def _execute_time(client, tasks, study, evaluate=None) -> tuple[float, float]:
+    """Best wall time of running ``tasks`` on ``client`` into a scratch folder (best of
+    3), and the summed CPU time of the worker threads over that run's tasks."""
     from mtbsim.app.studies.engine import execute
     from mtbsim.app.studies.store import RunStore
 
-    def once():
+    best = (np.inf, np.nan)
+    for _ in range(3):
         with tempfile.TemporaryDirectory() as tmp:
+            t0 = time.perf_counter()
             execute(tasks, RunStore(tmp), study, evaluate=evaluate, client=client,
                     progress=False)
-
-    return _best(once, repeat=3)
+            elapsed = time.perf_counter() - t0
+            cpu = float(RunStore(tmp).read()["cpu_time_s"].sum())
+        best = min(best, (elapsed, cpu))
+    return best
 
 
 def _noop(point) -> dict:
@@ -171,7 +176,7 @@ def studies(rows: list, n_runs: int = 16, duration: float = 1.0) -> None:
     cores = len(os.sched_getaffinity(0))
     many = n_runs / _best(lambda: simulate_many(scenarios, workers=cores,
                                                 keep_series=False), repeat=2)
-    rates = {}
+    rates, shares = {}, {}
     for workers in sorted({1, cores}):
         t0 = time.perf_counter()
         with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
@@ -183,11 +188,15 @@ def studies(rows: list, n_runs: int = 16, duration: float = 1.0) -> None:
             registered = time.perf_counter() - t0
             own = client.run(lambda dask_worker: dask_worker.plugins[KernelWarmup.name]
                              .seconds)
-            rates[workers] = n_runs / _execute_time(client, tasks, study)
+            elapsed, cpu = _execute_time(client, tasks, study)
+            rates[workers] = n_runs / elapsed
             label = f"study, {n_runs} paper-i runs of {duration:g} s, {workers} worker(s)"
             rows.append((label, rates[workers], "runs/s"))
+            shares[workers] = cpu / (elapsed * workers)
+            rows.append((f"  CPU share the workers got (task CPU / wall x {workers})",
+                         shares[workers], "1"))
             if workers == 1:
-                per_task = _execute_time(client, noop_tasks, noop, _noop) / len(noop_tasks)
+                per_task = _execute_time(client, noop_tasks, noop, _noop)[0] / len(noop_tasks)
                 rows.append(("study: per-task overhead (200 no-op tasks, 1 worker)",
                              per_task * 1e3, "ms"))
                 rows.append(("study: local cluster start, 1 worker", started, "s"))
@@ -199,6 +208,11 @@ def studies(rows: list, n_runs: int = 16, duration: float = 1.0) -> None:
     if cores > 1:
         rows.append((f"study speed-up, {cores} workers over 1", rates[cores] / rates[1], "x"))
         rows.append((f"study on {cores} workers / simulate_many", rates[cores] / many, "x"))
+        # runs per core-second received: equal for 1 and all workers if nothing in the
+        # engine contends; times the cores, the speed-up of an otherwise idle machine
+        per_core = {w: rates[w] / (shares[w] * w) for w in rates}
+        rows.append((f"study speed-up, {cores} over 1, per CPU share received x {cores}",
+                     cores * per_core[cores] / per_core[1], "x"))
 
 
 def _run_measured(cmd) -> tuple[float, float]:

@@ -125,12 +125,13 @@ def evaluate_batch(tasks, evaluate=None, metrics=(), series_dir=None) -> list[di
     """Run a batch of tasks on a worker; one row per task (failed runs included).
 
     A :class:`SimulationError` (or any other exception of one run) gives a row with
-    status ``failed`` and the message; wall time is measured here around each run.
+    status ``failed`` and the message; wall time and the worker thread's CPU time are
+    measured here around each run.
     """
     worker = f"{socket.gethostname()}:{os.getpid()}"
     rows = []
     for task in tasks:
-        start = time.perf_counter()
+        start, cpu = time.perf_counter(), time.thread_time()
         row = {"run_id": task.run_id, **task.point}
         try:
             if evaluate is not None:
@@ -147,7 +148,8 @@ def evaluate_batch(tasks, evaluate=None, metrics=(), series_dir=None) -> list[di
             row.update(status=STATUS_FAILED, error=str(exc))
         except Exception as exc:  # one bad run must not stop a long study
             row.update(status=STATUS_FAILED, error=f"{type(exc).__name__}: {exc}")
-        row.update(wall_time_s=time.perf_counter() - start, worker=worker)
+        row.update(wall_time_s=time.perf_counter() - start,
+                   cpu_time_s=time.thread_time() - cpu, worker=worker)
         rows.append(row)
     return rows
 
@@ -214,7 +216,7 @@ def _units(study: Study, rows: list[dict]) -> dict:
     units = {i.key: i.unit for i in study.inputs}
     units.update({k: metric_unit(k) for row in rows for k in row
                   if k not in units and k not in BOOK_COLUMNS})
-    units["wall_time_s"] = "s"
+    units.update(wall_time_s="s", cpu_time_s="s")
     return units
 
 
@@ -261,7 +263,8 @@ def execute(tasks: list[Task], store: RunStore, study: Study, *, evaluate=None,
                         exc = future.exception()
                         rows = [{"run_id": t.run_id, **t.point, "status": STATUS_FAILED,
                                  "error": f"{type(exc).__name__}: {exc}",
-                                 "wall_time_s": math.nan, "worker": ""}
+                                 "wall_time_s": math.nan, "cpu_time_s": math.nan,
+                                 "worker": ""}
                                 for t in batch_of[future.key]]
                     future.release()
                     buffer.extend(rows)

@@ -21,7 +21,7 @@ import pyarrow.parquet as pq
 
 STATUS_OK = "ok"
 STATUS_FAILED = "failed"
-BOOK_COLUMNS = ("run_id", "status", "wall_time_s", "error", "worker")
+BOOK_COLUMNS = ("run_id", "status", "wall_time_s", "cpu_time_s", "error", "worker")
 """Columns of every row besides the inputs and metrics."""
 
 
