@@ -7,6 +7,7 @@ later starts fast). The compiled loops run single-threaded: one core per process
 import importlib.util
 import os
 import platform
+import resource
 import subprocess
 import sys
 import tempfile
@@ -174,8 +175,17 @@ def studies(rows: list, n_runs: int = 16, duration: float = 1.0) -> None:
     scenarios = [t.scenario for t in tasks]
     simulate_many(scenarios[:1], workers=1, keep_series=False)  # warm this process
     cores = len(os.sched_getaffinity(0))
-    many = n_runs / _best(lambda: simulate_many(scenarios, workers=cores,
-                                                keep_series=False), repeat=2)
+    best_many = (np.inf, np.nan)
+    for _ in range(3):  # wall time and the pool's CPU time (its children, once reaped)
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
+        t0 = time.perf_counter()
+        simulate_many(scenarios, workers=cores, keep_series=False)
+        elapsed = time.perf_counter() - t0
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
+        cpu = after.ru_utime + after.ru_stime - before.ru_utime - before.ru_stime
+        best_many = min(best_many, (elapsed, cpu))
+    many = n_runs / best_many[0]
+    share_many = best_many[1] / (best_many[0] * cores)
     rates, shares = {}, {}
     for workers in sorted({1, cores}):
         t0 = time.perf_counter()
@@ -205,6 +215,7 @@ def studies(rows: list, n_runs: int = 16, duration: float = 1.0) -> None:
                 rows.append(("study: warm-up plugin registered, end to end", registered,
                              "s"))
     rows.append((f"simulate_many, the same {n_runs} runs, {cores} cores", many, "runs/s"))
+    rows.append((f"  CPU share its processes got (CPU / wall x {cores})", share_many, "1"))
     if cores > 1:
         rows.append((f"study speed-up, {cores} workers over 1", rates[cores] / rates[1], "x"))
         rows.append((f"study on {cores} workers / simulate_many", rates[cores] / many, "x"))
@@ -213,6 +224,8 @@ def studies(rows: list, n_runs: int = 16, duration: float = 1.0) -> None:
         per_core = {w: rates[w] / (shares[w] * w) for w in rates}
         rows.append((f"study speed-up, {cores} over 1, per CPU share received x {cores}",
                      cores * per_core[cores] / per_core[1], "x"))
+        rows.append(("study / simulate_many, per CPU share received",
+                     per_core[cores] / (many / (share_many * cores)), "x"))
 
 
 def _run_measured(cmd) -> tuple[float, float]:
