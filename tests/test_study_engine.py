@@ -263,3 +263,34 @@ def test_the_cli_runs_a_study_on_an_existing_scheduler(study_file, tmp_path, cli
     # the cluster's own workers ran them
     pids = {int(w.split(":")[-1]) for w in runs["worker"]}
     assert pids <= set(client.run(os.getpid).values())
+
+
+def _slow_identity(point):
+    time.sleep(0.3)
+    return {"y": point["x"]}
+
+
+def test_an_interrupted_study_keeps_its_finished_rows_and_resumes(tmp_path, client):
+    import _thread
+    import threading
+
+    out = tmp_path / "out"
+    tree = {"metrics": ["y"], "design": {"kind": "grid"},
+            "inputs": {"x": [float(i) for i in range(40)]}}
+
+    def interrupt_after_the_first_part():
+        deadline = time.monotonic() + 60
+        while not RunStore(out).parts() and time.monotonic() < deadline:
+            time.sleep(0.05)
+        _thread.interrupt_main()
+
+    watcher = threading.Thread(target=interrupt_after_the_first_part, daemon=True)
+    watcher.start()
+    with pytest.raises(KeyboardInterrupt):
+        run_study(tree, out, client=client, progress=False, evaluate=_slow_identity)
+    watcher.join()
+    kept = read_runs(out)
+    assert 0 < len(kept) < 40 and kept["run_id"].is_unique
+    res = run_study(tree, out, client=client, progress=False, evaluate=_slow_identity)
+    assert res.executed == 40 - len(kept)
+    assert sorted(read_runs(out)["y"]) == [float(i) for i in range(40)]
