@@ -156,3 +156,29 @@ def test_the_same_seed_gives_the_same_design():
     assert points(parse_study(tree)) != points(parse_study(_with(
         design={"kind": "random", "samples": 5, "seed": 7},
         inputs={"fluid.viscosity": {"low": 1e-3, "high": 2e-3}})))
+
+
+def test_every_si_unit_written_is_the_unit_of_its_dimension():
+    from mtbsim.app.studies.spec import SI_UNITS
+    from mtbsim.model.units import to_si
+
+    for dimension, unit in SI_UNITS.items():
+        assert to_si(f"2 {unit}", dimension) == 2.0, (dimension, unit)
+
+
+def test_every_dimension_of_a_scenario_has_its_si_unit():
+    from mtbsim.app.studies.spec import SI_UNITS
+    from mtbsim.model.scenario import Scenario
+
+    def dimensions(node):
+        if isinstance(node, dict):
+            if isinstance(node.get("dimension"), str):
+                yield node["dimension"]
+            for value in node.values():
+                yield from dimensions(value)
+        elif isinstance(node, list):
+            for value in node:
+                yield from dimensions(value)
+
+    found = set(dimensions(Scenario.model_json_schema()))
+    assert found and found <= set(SI_UNITS), found - set(SI_UNITS)
