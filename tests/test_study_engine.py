@@ -294,3 +294,22 @@ def test_an_interrupted_study_keeps_its_finished_rows_and_resumes(tmp_path, clie
     res = run_study(tree, out, client=client, progress=False, evaluate=_slow_identity)
     assert res.executed == 40 - len(kept)
     assert sorted(read_runs(out)["y"]) == [float(i) for i in range(40)]
+
+
+def _always_die(point):
+    os.kill(os.getpid(), signal.SIGKILL)
+
+
+def test_a_task_that_kills_every_worker_it_meets_is_recorded_failed(tmp_path):
+    import dask
+    from dask.distributed import Client, LocalCluster
+
+    tree = {"metrics": ["y"], "design": {"kind": "grid"}, "inputs": {"x": [1.0]}}
+    with dask.config.set({"distributed.scheduler.allowed-failures": 0}), \
+            LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
+                         dashboard_address=":0", silence_logs=logging.ERROR) as cluster, \
+            Client(cluster) as c:
+        res = run_study(tree, tmp_path, client=c, progress=False, evaluate=_always_die)
+    row = res.runs.iloc[0]
+    assert row["status"] == "failed" and "KilledWorker" in row["error"]
+    assert len(read_runs(tmp_path)) == 1
