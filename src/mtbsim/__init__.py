@@ -31,14 +31,14 @@ _EXPORTS = {
     "preset_names": "mtbsim.app.config", "Result": "mtbsim.app.result",
     "OutputError": "mtbsim.app.result",
     "Plant": "mtbsim.app.plant",
+    "run_study": "mtbsim.app.studies",  # brings in dask: only on first use
     "simulate_many": "mtbsim.app.api",
     "SimulationError": "mtbsim.simulate.runs",
 }
 
 __all__ = [
     "ConfigError", "OutputError", "Plant", "Result", "SimulationError", "__version__",
-    "load_scenario",
-    "preset_names", "simulate", "simulate_many",
+    "load_scenario", "preset_names", "run_study", "simulate", "simulate_many",
 ]
 
 

@@ -23,6 +23,7 @@ import sys
 from pathlib import Path
 
 from mtbsim import __version__
+from mtbsim.app.study_cli import STUDY_COMMANDS, add_study_commands, study_command
 
 MAIN_JOB = ("paper-i", "paper-ii", "msr1-bulk", "msr1-wall", "msr1-uturn")
 """Scenarios run by ``make run``."""
@@ -149,6 +150,8 @@ def _parser() -> argparse.ArgumentParser:
                     help=f"runs in parallel, at least 1 (default: every core, {cores})")
     sw.add_argument("--quiet", action="store_true",
                     help="no progress bar and no compilation notice")
+
+    add_study_commands(sub)
 
     _add(sub, "presets", "list the shipped scenarios with their descriptions",
          "List the scenario presets shipped with mtbsim, each with the first sentence of "
@@ -552,6 +555,8 @@ def _command(args, stop) -> int:
         from mtbsim.app.report import write_report
 
         print(write_report(args.directory, args.out, force=args.force))
+    elif args.command in STUDY_COMMANDS:
+        return study_command(args)
     elif args.command == "bench":
         from mtbsim.app.bench import main as bench_main
 
@@ -584,7 +589,7 @@ def _keys(section: str | None) -> None:
 def _sweep(args) -> None:
     from mtbsim.app.config import parse_assignment
     from mtbsim.app.progress import BatchProgress, cold_cache_notice
-    from mtbsim.app.study import sweep, write_csv
+    from mtbsim.app.study import sweep, sweep_units, write_csv
 
     overrides = dict(parse_assignment(a) for a in args.set)
     if args.duration is not None:
@@ -598,7 +603,8 @@ def _sweep(args) -> None:
     rows = sweep(args.scenario, args.key, values, workers=args.jobs,
                  progress=batch.update, **overrides)
     batch.close()
-    print(f"{len(rows)} runs -> {write_csv(rows, args.out)}")
+    units = sweep_units(args.scenario, args.key, rows)
+    print(f"{len(rows)} runs -> {write_csv(rows, args.out, units)}")
 
 
 def main(argv: list[str] | None = None) -> int:
