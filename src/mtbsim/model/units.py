@@ -20,7 +20,9 @@ the parsed definitions are cached in the user's cache folder (``platformdirs``:
 """
 
 import functools
+import math
 import re
+from decimal import Decimal
 from pathlib import Path
 from typing import NamedTuple
 
@@ -74,6 +76,7 @@ _SPELLINGS = (
     (re.compile(r"Ohm\b"), "ohm"),  # also "kOhm", "MOhm"
     (re.compile(r"(?<=[A-Za-zµμ])(-?\d+)"), r"**\1"),  # "cm2" -> "cm**2", "m-3" -> "m**-3"
     (re.compile(r"[·⋅×]"), "*"),
+    (re.compile(r"\brev\b"), "revolution"),  # "rev/s/V"
 )
 
 
@@ -182,10 +185,10 @@ def to_si(value, dimension: str) -> float:
     number, unit = float(match.group(1)), match.group(2)
     if unit == "":
         return number
-    ureg, quantity = _parse(value, unit)
+    ureg, parsed = _parse(value, unit)
     target = ureg.Unit(DIMENSIONS[dimension].unit)
     try:
-        quantity = number * quantity
+        quantity = 1.0 * parsed  # the unit alone: its factor to SI is exact where it can be
     except TypeError:  # pint refuses arithmetic on offset units (degC, degF)
         raise ValueError(f"cannot read {value!r}: give an absolute unit "
                          f"({DIMENSIONS[dimension].symbol})") from None
@@ -198,12 +201,11 @@ def to_si(value, dimension: str) -> float:
     if quantity.dimensionality != target.dimensionality:
         raise ValueError(f"expected {DIMENSIONS[dimension].words}, got "
                          f"{_words(ureg, quantity.dimensionality)} ({value!r})")
-    if number == 0.0:
-        return 0.0
-    factor = float((quantity / number).to(target).magnitude)
-    # divide by an exact integer where the factor is its inverse, so that "50 us" is
-    # the same float as 5e-5 (multiplying by the inexact 1e-6 is off by an ulp)
-    inverse = round(1.0 / factor) if factor != 0.0 else 0
-    if inverse > 1 and 1.0 / inverse == factor:
-        return number / inverse
+    factor = float(quantity.to(target).magnitude)
+    # a power of ten is applied in decimal, so that "50 us" is the same float as 5e-5
+    # and "0.8 um" as 0.8e-6 (multiplying by the inexact 1e-6 is off by an ulp)
+    if factor > 0.0:
+        k = round(math.log10(factor))
+        if abs(10.0**k - factor) <= 4e-16 * factor:
+            return float(Decimal(match.group(1)).scaleb(k))
     return number * factor

@@ -24,7 +24,7 @@ from pathlib import Path
 import pandas as pd
 from distributed import WorkerPlugin
 
-from mtbsim.app.api import _metrics_only, _one_step, simulate
+from mtbsim.app.api import _first_steps, _metrics_only, simulate
 from mtbsim.app.config import ConfigError, scenario_to_toml
 from mtbsim.app.studies import designs
 from mtbsim.app.studies.spec import Study, load_study, parse_study
@@ -99,7 +99,7 @@ class KernelWarmup(WorkerPlugin):
     name = "mtbsim-kernels"
 
     def __init__(self, scenarios):
-        self.scenarios = tuple(_one_step(s) for s in {s.mode: s for s in scenarios}.values())
+        self.scenarios = tuple(_first_steps(s) for s in {s.mode: s for s in scenarios}.values())
         self.seconds = math.nan
 
     def setup(self, worker=None):
@@ -205,7 +205,7 @@ def _check_metrics(study: Study) -> None:
     """Every kept metric must exist (checked on a one-step run of the base scenario)."""
     if not study.metrics or study.base is None:
         return
-    known = flatten(_metrics_only(_one_step(study.base)))
+    known = flatten(_metrics_only(_first_steps(study.base)))
     for m in study.metrics:
         if not any(k == m or k.startswith(m + ".") for k in known):
             raise ConfigError(f"metrics: unknown metric {m!r} (known: "

@@ -26,7 +26,7 @@ from pydantic import BaseModel
 
 from mtbsim.app.config import ConfigError, load_scenario
 from mtbsim.model.scenario import Scenario
-from mtbsim.model.units import to_si
+from mtbsim.model.units import DIMENSIONS, to_si
 
 DESIGNS = ("grid", "random", "lhs", "sobol", "morris")
 """Design kinds: full factorial, Monte Carlo, Latin hypercube, Saltelli (Sobol), Morris."""
@@ -34,13 +34,7 @@ DESIGNS = ("grid", "random", "lhs", "sobol", "morris")
 DISTRIBUTIONS = ("uniform", "loguniform", "normal", "lognormal", "truncnormal")
 """Distributions of a varied input."""
 
-SI_UNITS = {
-    "length": "m", "time": "s", "frequency": "Hz", "magnetic_flux_density": "T",
-    "current": "A", "voltage": "V", "resistance": "Ohm", "inductance": "H", "mass": "kg",
-    "viscosity": "Pa s", "angle": "rad", "angular_rate": "rad/s",
-    "magnetic_moment": "A m2", "density": "kg/m3", "stiffness": "N/m", "damping": "N s/m",
-    "torque_constant": "N m/A", "moment_of_inertia": "kg m2", "pressure": "Pa",
-}
+SI_UNITS = {name: dimension.symbol for name, dimension in DIMENSIONS.items()}
 """The SI unit written for each dimension of :mod:`mtbsim.model.units`."""
 
 _TOP_KEYS = {"name", "description", "scenario", "metrics", "overrides", "design", "inputs",
