@@ -6,6 +6,7 @@ from pydantic import model_validator
 
 from mtbsim.model.arm_params import Arm, Control
 from mtbsim.model.field_params import FieldSource, NoField
+from mtbsim.model.hydro_params import Hydro
 from mtbsim.model.records import Quantity, Record, Vector3
 from mtbsim.model.swimmer_params import Fluid, Swimmer, Wall
 
@@ -61,6 +62,7 @@ class Scenario(Record):
     swimmer: Swimmer
     fluid: Fluid = Fluid()
     wall: Wall = Wall()
+    hydro: Hydro = Hydro()
     initial: Initial = Initial()
     field: FieldSource = NoField()
     simulation: Simulation = Simulation()

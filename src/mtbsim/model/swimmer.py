@@ -19,10 +19,14 @@ from mtbsim.physics.contact import (
 )
 from mtbsim.physics.gravity import STANDARD_GRAVITY, net_weight
 from mtbsim.physics.hydro import head_resistance_lab, tail_resistance_lab
+from mtbsim.physics.hydro.calibrated import N_ENTRIES, calibrated_resistance
 from mtbsim.physics.linalg import quat_to_matrix, solve_spd
 from mtbsim.physics.magnet import magnetic_wrench
 
 RFT_MODELS = {"gray-hancock": 0, "lighthill": 1}
+HYDRO_RFT = 0
+HYDRO_CALIBRATED = 1
+_NO_TABLE = (np.zeros((2, 2, 1, N_ENTRIES)), np.zeros(2), np.zeros(2))
 
 
 class SwimmerConsts(NamedTuple):
@@ -49,6 +53,10 @@ class SwimmerConsts(NamedTuple):
     z_wall: float
     k_contact: float
     c_contact: float
+    hydro_model: int
+    table: np.ndarray
+    log_gaps: np.ndarray
+    pitches: np.ndarray
 
 
 class Workspace(NamedTuple):
@@ -68,8 +76,12 @@ class Workspace(NamedTuple):
     active: np.ndarray
 
 
-def make_consts(swimmer, fluid, wall) -> SwimmerConsts:
-    """Pack validated records into :class:`SwimmerConsts`."""
+def make_consts(swimmer, fluid, wall, table=None) -> SwimmerConsts:
+    """Pack validated records into :class:`SwimmerConsts`.
+
+    ``table``: ``(table, log_gaps, pitches)`` of the calibrated hydrodynamic model
+    (:mod:`mtbsim.simulate.hydro_cache`); None selects resistive-force theory.
+    """
     a, b = swimmer.head_semi_major, swimmer.head_semi_minor
     r_eq = b if swimmer.head_wall_radius == "semi-minor" else (a * b * b) ** (1.0 / 3.0)
     return SwimmerConsts(
@@ -83,6 +95,10 @@ def make_consts(swimmer, fluid, wall) -> SwimmerConsts:
         mu=fluid.viscosity, rho_fluid=fluid.density, g=STANDARD_GRAVITY,
         wall=wall.enabled, z_wall=wall.height,
         k_contact=wall.contact_stiffness, c_contact=wall.contact_damping,
+        hydro_model=HYDRO_RFT if table is None else HYDRO_CALIBRATED,
+        table=(_NO_TABLE if table is None else table)[0],
+        log_gaps=(_NO_TABLE if table is None else table)[1],
+        pitches=(_NO_TABLE if table is None else table)[2],
     )
 
 
@@ -132,18 +148,31 @@ def swimmer_velocity(r, q, phase, B, G, P, W, h_implicit, v):
     ``F_tail`` is the fluid's wrench on the tail turning relative to the body
     (eqs. 2-3), ``F_mag = [G^T m; m x B]`` (eq. 4), ``F_weight`` the net weight (eq. 6),
     ``F_contact`` the penalty springs (eq. 7). Torques are about the head centre.
+    With ``P.hydro_model == HYDRO_CALIBRATED`` the resistance of the whole swimmer and
+    ``F_tail`` come from the calibration table instead
+    (:func:`~mtbsim.physics.hydro.calibrated.calibrated_resistance`, scaled by ``mu``
+    and the tail rate).
     """
     R = W.R
     quat_to_matrix(q, R)
     height = r[2] - P.z_wall
-    head_resistance_lab(P.a, P.b, P.r_eq, P.mu, R, height, P.wall, W.K)
+    # the RFT tail also gives the segment positions used by the contact springs
     tail_resistance_lab(r, R, phase, P.helix_radius, P.pitch, P.tail_length,
                         P.filament_radius, P.a, P.chirality, P.tail_rate, P.n_segments,
                         P.mu, P.wall, P.z_wall, P.rft_model, W.Kt, W.prop, W.points)
-    for i in range(6):
-        W.F[i] = W.prop[i]
-        for j in range(6):
-            W.K[i, j] += W.Kt[i, j]
+    if P.hydro_model == HYDRO_CALIBRATED:
+        calibrated_resistance(P.table, P.log_gaps, P.pitches, P.a, P.b, R,
+                              height if P.wall else np.inf, phase, W.K, W.prop)
+        for i in range(6):
+            W.F[i] = P.mu * P.tail_rate * W.prop[i]
+            for j in range(6):
+                W.K[i, j] *= P.mu
+    else:
+        head_resistance_lab(P.a, P.b, P.r_eq, P.mu, R, height, P.wall, W.K)
+        for i in range(6):
+            W.F[i] = W.prop[i]
+            for j in range(6):
+                W.K[i, j] += W.Kt[i, j]
     # magnetic force and torque on the moment along body +x (eq. 4)
     for i in range(3):
         W.m[i] = P.moment * R[i, 0]

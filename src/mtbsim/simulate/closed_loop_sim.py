@@ -7,6 +7,7 @@ from mtbsim.model.field import MAGNET, FieldSpec
 from mtbsim.model.scenario import Scenario
 from mtbsim.model.swimmer import make_consts, make_workspace
 from mtbsim.physics.dh import ppr_inverse_kinematics
+from mtbsim.simulate.hydro_cache import hydro_table_for
 
 JOINTS = ("d1", "d2", "theta3")
 
@@ -14,7 +15,8 @@ JOINTS = ("d1", "d2", "theta3")
 def setup(scenario: Scenario):
     """Compiled constants, initial joint states and the two magnet field specs."""
     init = scenario.initial
-    P = make_consts(scenario.swimmer, scenario.fluid, scenario.wall)
+    P = make_consts(scenario.swimmer, scenario.fluid, scenario.wall,
+                    hydro_table_for(scenario))
     W = make_workspace(P)
     pos = np.array(init.position, float)
     A = make_arm_consts(scenario.arm, scenario.control, [0.0, 0.0, pos[2]])

@@ -14,6 +14,7 @@ from mtbsim.model.field import make_field_spec
 from mtbsim.model.scenario import Scenario
 from mtbsim.model.swimmer import make_consts, make_workspace
 from mtbsim.simulate import closed_loop, closed_loop_sim, swimmer_run
+from mtbsim.simulate.hydro_cache import HydroTableError, hydro_table_for
 from mtbsim.simulate.orientation import quaternion_from_ypr
 
 
@@ -143,6 +144,12 @@ class Run:
     """
 
     def __init__(self, scenario: Scenario, chunk_rows: int = 8192):
+        try:
+            self._setup(scenario, chunk_rows)
+        except HydroTableError as exc:
+            raise SimulationError(str(exc)) from None
+
+    def _setup(self, scenario: Scenario, chunk_rows: int) -> None:
         self.scenario = scenario
         self.chunk_rows = chunk_rows
         sim = scenario.simulation
@@ -161,7 +168,8 @@ class Run:
             self._metrics = lambda: closed_loop_sim.metrics(state.acc)
         else:
             self.series = SWIMMER_SERIES
-            P = make_consts(scenario.swimmer, scenario.fluid, scenario.wall)
+            P = make_consts(scenario.swimmer, scenario.fluid, scenario.wall,
+                            hydro_table_for(scenario))
             W = make_workspace(P)
             spec = make_field_spec(scenario.field)
             self.state = state = swimmer_run.init_state(y0)

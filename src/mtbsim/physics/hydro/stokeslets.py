@@ -63,12 +63,15 @@ LINE_EPSILON_RATIO = np.sqrt(np.e)
 """``eps / a_f`` of a line of blobs equivalent to a filament of radius ``a_f``."""
 GAUSS_IMAGE = 4
 """Gauss-Legendre points per segment for the image part of the segment kernel."""
-MIN_HEAD_RINGS = 6
-"""Coarsest head resolution (rings along the meridian) accepted."""
+MIN_RESOLUTION = 4
+"""Coarsest resolution accepted by the model records (about 3 % from the converged free
+speed of the MSR-1 swimmer, docs/validation.md)."""
 WALL_GRADING = 4.0
 """Surface spacing over the distance to the wall at resolution 1 (``h = min(S, 8 z) / n``)."""
-MIN_SEGMENTS_PER_TURN = 6
-"""Coarsest flagellum resolution (segments per helical turn) accepted."""
+TAIL_CLEARANCE = 3.0
+"""Lowest height of the flagellum's centreline nodes, in filament radii above the wall:
+a pose that would put the flagellum lower (kept off in the simulation by the contact
+springs) is solved with those nodes raised to it."""
 
 _GL4_X = np.array([-0.8611363115940526, -0.3399810435848563,
                    0.3399810435848563, 0.8611363115940526])
@@ -226,24 +229,23 @@ def spheroid_surface(a, b, n_rings, R=None, centre=None, z_wall=0.0, wall=False,
     """Lab-frame surface points of a prolate spheroid and their regularizations.
 
     Rings about the body axis, placed along the meridian of the generating ellipse
-    (``x = a cos t``, ``rho = b sin t``) with the local size ``h(p)``; on each ring the
-    points are spaced by ``h`` along the ring:
+    (``x = a cos t``, ``rho = b sin t``) with the ring step the smallest local size on
+    the ring; on each ring the points are spaced by the local size along the ring:
 
-        h(p) = min(S, grading (z(p) - z_wall)) / n_rings    (with the wall)
-        h(p) = S / n_rings                                    (without)
+        h(p) = (pi / n_rings) min(rho_c(p), grading (z(p) - z_wall))   (with the wall)
+        h(p) = (pi / n_rings) rho_c(p)                                  (without)
 
-    ``S`` the meridian length: near the wall the spacing follows the distance to it,
-    which resolves the lubrication gap; every size scales with ``1/n_rings``, so the
-    discretisation error is ``c / n_rings + O(n_rings^-2)`` (the basis of
-    :func:`richardson`). Each point gets ``eps = EPS_SURFACE sqrt(ds dl)``, ``ds`` the
-    ring step, ``dl`` the step along the ring there.
+    ``rho_c`` the smaller principal radius of curvature. Near the wall the spacing
+    follows the distance to it, which resolves the lubrication gap. Each point gets
+    ``eps = EPS_SURFACE sqrt(area)``, its area the ring step times the step along the
+    ring there.
 
     Parameters
     ----------
     a, b : float
         Semi-axes, m (``a >= b``; ``a = b`` a sphere), ``a`` along body x.
     n_rings : int
-        Resolution: rings over the meridian without the wall (>= ``MIN_HEAD_RINGS``).
+        Resolution ``n``: the spacing is ``pi rho_c / n`` away from the wall.
     R : ndarray (3, 3), optional
         Body -> lab rotation (default identity).
     centre : ndarray (3,), optional
@@ -528,6 +530,8 @@ def swimmer_problem(a, b, helix_radius, pitch, length, filament_radius, chiralit
     body_nodes = np.empty((n_seg + 1, 3))
     helix_nodes(phase, helix_radius, pitch, length, a, chirality, n_seg, body_nodes)
     nodes = body_nodes @ R.T + centre
+    if wall:
+        nodes[:, 2] = np.maximum(nodes[:, 2], z_wall + TAIL_CLEARANCE * filament_radius)
     eps_line = np.full(n_seg, line_epsilon(filament_radius))
     n_p = points.shape[0]
     n = n_p + n_seg

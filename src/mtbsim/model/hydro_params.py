@@ -1,0 +1,33 @@
+"""The choice of hydrodynamic model (``[hydro]`` table of a scenario)."""
+
+from typing import Literal
+
+from pydantic import field_validator
+
+from mtbsim.model.records import Record
+from mtbsim.physics.hydro.stokeslets import MIN_RESOLUTION
+
+MAX_RESOLUTION = 16
+"""Finest resolution accepted (about 10^4 unknowns near the wall)."""
+
+
+class Hydro(Record):
+    """Which hydrodynamic model gives the swimmer's resistance and propulsion."""
+
+    model: Literal["rft", "calibrated", "reference"] = "rft"
+    """``rft``: resistive-force theory for the flagellum and sphere wall factors for the
+    head (docs/model.md); ``calibrated``: tables of the regularized-Stokeslet reference
+    interpolated at run time (built once per geometry, cached on disk);
+    ``reference``: the regularized-Stokeslet solve itself, pose by pose (validation;
+    not time-stepped)."""
+    resolution: int = 6
+    """Resolution of the reference (head rings ``n``, flagellum ``2n`` segments per
+    turn); 6 is within about 1 % of the converged free speed (docs/validation.md)."""
+
+    @field_validator("resolution")
+    @classmethod
+    def _check_resolution(cls, n):
+        if not MIN_RESOLUTION <= n <= MAX_RESOLUTION:
+            raise ValueError(f"must be between {MIN_RESOLUTION} (coarser is not "
+                             f"meaningful) and {MAX_RESOLUTION}")
+        return n

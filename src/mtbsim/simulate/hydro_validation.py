@@ -1,0 +1,76 @@
+"""The swimmer's velocity from each hydrodynamic model, pose by pose (docs/validation.md).
+
+``reference_velocity`` is the ``hydro.model = "reference"`` evaluation: the
+regularized-Stokeslet solve of the whole swimmer at one pose (about a second).
+``model_velocity`` evaluates ``rft`` or ``calibrated`` through the stepper's own
+compiled function. ``phase_averaged`` averages either over the tail phase at a fixed
+pose (the cell held flat, heading along lab x, centre at a given height): free speed,
+spin about the body axis, yaw rate, pitch rate and the drift in height, with the net
+weight included and no field.
+"""
+
+import numpy as np
+
+from mtbsim.model.swimmer import make_consts, make_workspace, swimmer_velocity
+from mtbsim.physics.gravity import STANDARD_GRAVITY, net_weight
+from mtbsim.physics.hydro.stokeslets import swimmer_problem
+from mtbsim.physics.linalg import quat_to_matrix
+from mtbsim.simulate.hydro_cache import geometry_of, load_or_build
+from mtbsim.simulate.orientation import quaternion_from_ypr
+
+
+def reference_velocity(scenario, position, quaternion, phase, resolution=None):
+    """``[U; Omega]`` (lab, m/s and rad/s) of the force-free swimmer from the reference.
+
+    No field and no contact; the net weight is included. ``resolution`` defaults to
+    ``scenario.hydro.resolution``.
+    """
+    sw, wall = scenario.swimmer, scenario.wall
+    n = scenario.hydro.resolution if resolution is None else resolution
+    R = np.empty((3, 3))
+    quat_to_matrix(np.asarray(quaternion, float), R)
+    K, prop, _, _ = swimmer_problem(
+        **geometry_of(sw), R=R, centre=np.asarray(position, float), phase=phase,
+        z_wall=wall.height, wall=wall.enabled, viscosity=scenario.fluid.viscosity,
+        n_rings=n, segments_per_turn=2 * n)
+    F = float(sw.rotation_sense) * sw.tail_rate * prop
+    volume = 4.0 / 3.0 * np.pi * sw.head_semi_major * sw.head_semi_minor**2
+    F[2] += net_weight(volume, sw.density, scenario.fluid.density, STANDARD_GRAVITY)
+    return np.linalg.solve(K, F)
+
+
+def model_velocity(scenario, position, quaternion, phase, model):
+    """``[U; Omega]`` from ``model`` = ``"rft"`` or ``"calibrated"`` (the stepper's
+    :func:`~mtbsim.model.swimmer.swimmer_velocity`, no field)."""
+    table = None
+    if model == "calibrated":
+        table = load_or_build(geometry_of(scenario.swimmer), scenario.hydro.resolution)
+    P = make_consts(scenario.swimmer, scenario.fluid, scenario.wall, table)
+    W = make_workspace(P)
+    v = np.zeros(6)
+    swimmer_velocity(np.asarray(position, float), np.asarray(quaternion, float), phase,
+                     np.zeros(3), np.zeros((3, 3)), P, W, 0.0, v)
+    return v
+
+
+def phase_averaged(scenario, height, model, n_phases=12):
+    """Phase-averaged ``(speed, spin, yaw rate, pitch rate, drift)`` at a centre height
+    (m; ``None`` for bulk, no wall), the cell flat and heading along lab x.
+
+    Units m/s, rad/s, rad/s, rad/s, m/s; pitch rate positive nose up.
+    """
+    sc = scenario
+    if height is None:
+        sc = scenario.model_copy(update={"wall": scenario.wall.model_copy(
+            update={"enabled": False})})
+    pos = np.array([0.0, 0.0, 0.0 if height is None else height])
+    q = quaternion_from_ypr(0.0, 0.0, 0.0)
+    acc = np.zeros(6)
+    for k in range(n_phases):
+        phase = 2.0 * np.pi * k / n_phases
+        if model == "reference":
+            acc += reference_velocity(sc, pos, q, phase)
+        else:
+            acc += model_velocity(sc, pos, q, phase, model)
+    v = acc / n_phases
+    return v[0], v[3], v[5], -v[4], v[2]
