@@ -62,11 +62,14 @@ def test_literal_limit_deadlocks_the_heading_loop():
     sc = mtbsim.load_scenario("paper-i", **{"arm.limits.lead_angle": 0.0,
                                             "simulation.duration": 1.0})
     ds = mtbsim.simulate(sc).dataset
-    # mean over the wobble: the cell keeps its initial heading
+    # mean over the wobble: the cell keeps its initial heading, up to the lag behind
+    # the field that holds it against its own circling near the wall (-0.04 rad with
+    # the calibrated hydrodynamics, within 0.01 rad with rft), while the reference moves on
     late = ds.swimmer_yaw.values[ds.time.values > 0.8]
-    assert abs(np.mean(late)) < 0.01
+    assert abs(np.mean(late)) < 0.06
     ref = ds.heading_reference.values[ds.time.values > 0.8]
     assert np.mean(ref) > 0.07
+    assert np.mean(ref) - np.mean(late) > 0.07
 
 
 def test_latched_pwm_runs_and_tracks():

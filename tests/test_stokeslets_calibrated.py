@@ -34,6 +34,7 @@ def node():
 def constant_table(samples):
     """A table equal to ``samples`` at every gap and pitch (and in free space)."""
     coeffs = fourier_coefficients(samples)
+    coeffs = np.concatenate((coeffs, np.zeros_like(coeffs)), axis=-1)  # zero slopes
     table = np.broadcast_to(coeffs, (len(GAP_NODES) + 1, len(PITCH_NODES), *coeffs.shape))
     return (np.ascontiguousarray(table), np.log(np.array(GAP_NODES) * GEOMETRY["b"]),
             np.array(PITCH_NODES))
@@ -49,6 +50,21 @@ def test_fourier_coefficients_interpolate_the_samples():
         for k in range(1, N_PSI // 2 + 1):
             e += [np.cos(k * psi)] + ([np.sin(k * psi)] if 2 * k < N_PSI else [])
         assert np.allclose(np.array(e) @ c, samples[j])
+
+
+def test_monotone_slopes_do_not_overshoot_and_keep_lines():
+    from mtbsim.physics.hydro.calibrated import monotone_slopes
+
+    x = np.log(np.array(GAP_NODES))
+    assert np.allclose(monotone_slopes(x, 3.0 * x - 1.0), 3.0)
+    y = np.where(x < 0.0, 0.0, 1.0)  # a step: the interpolant stays within [0, 1]
+    m = monotone_slopes(x, y)
+    for i in range(len(x) - 1):
+        t = np.linspace(0, 1, 50)
+        dx = x[i + 1] - x[i]
+        f = ((2 * t**3 - 3 * t**2 + 1) * y[i] + (t**3 - 2 * t**2 + t) * dx * m[i]
+             + (-2 * t**3 + 3 * t**2) * y[i + 1] + (t**3 - t**2) * dx * m[i + 1])
+        assert f.min() >= -1e-12 and f.max() <= 1 + 1e-12
 
 
 @pytest.mark.parametrize(("yaw", "roll", "j"), [(0.0, 0.0, 0), (0.7, 0.4, 2), (-2.5, -1.1, 5)])
@@ -75,7 +91,7 @@ def test_lookup_reproduces_the_reference_in_any_yaw_and_roll(node, yaw, roll, j)
 def test_far_above_the_wall_the_lookup_tends_to_free_space(node):
     _, pitch, samples = node
     table, log_gaps, pitches = constant_table(samples)
-    table[-1] *= 2.0  # a distinguishable free-space layer
+    table[-1] *= 2.0  # a distinguishable free-space layer (zero slopes stay zero)
     R = heading_rotation(pitch, 0.0)
     K = np.empty((6, 6))
     prop = np.empty(6)
@@ -95,14 +111,16 @@ def test_far_above_the_wall_the_lookup_tends_to_free_space(node):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("height", [0.45e-6, 0.62e-6, 1.0e-6, None])
-def test_calibrated_matches_the_reference_for_the_preset(height):
+@pytest.mark.parametrize(("height", "pitch"), [(0.45e-6, 0.0), (0.62e-6, 0.0), (1.0e-6, 0.0),
+                                               (None, 0.0), (0.5e-6, 0.012), (0.447e-6, 0.008)])
+def test_calibrated_matches_the_reference_for_the_preset(height, pitch):
+    """Between the table's nodes too (0.447 um, 0.5 um, pitches between nodes)."""
     from mtbsim.app.config import load_scenario
     from mtbsim.simulate.hydro_validation import phase_averaged
 
     sc = load_scenario("msr1-wall", **{"hydro.model": "calibrated"})
-    cal = phase_averaged(sc, height, "calibrated", 6)
-    ref = phase_averaged(sc, height, "reference", 6)
+    cal = phase_averaged(sc, height, "calibrated", 6, pitch)
+    ref = phase_averaged(sc, height, "reference", 6, pitch)
     assert cal[0] == pytest.approx(ref[0], rel=0.05)  # speed
     assert cal[1] == pytest.approx(ref[1], rel=0.05)  # spin
     if height is not None:  # in bulk the averaged yaw and pitch rates vanish
@@ -147,7 +165,7 @@ def test_a_geometry_the_table_cannot_be_built_for_exits_2(tmp_path, monkeypatch,
     monkeypatch.setattr(cache, "_node", failing)
     monkeypatch.setattr(cache.os, "cpu_count", lambda: 1)
     code = main(["run", "msr1-wall", "--duration", "0.01", "--out", str(tmp_path / "out"),
-                 "--set", "hydro.model=calibrated"])
+                 "--set", "hydro.model=calibrated", "--set", "swimmer.tail_length=5e-6"])
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2
     assert err[-1].startswith("mtbsim: error: hydro.model: cannot build")

@@ -83,16 +83,22 @@ def test_u_turn_reverses_the_heading():
     assert np.mean(vel[t > 7.0, 0]) < -10e-6  # it swims back along -x
 
 
-def test_converges_at_fourth_order_under_step_refinement():
+@pytest.mark.parametrize("model", ["rft", "calibrated"])
+def test_converges_at_fourth_order_under_step_refinement(model):
+    """RK4's order on the smooth rft model; the calibrated model's table is
+    interpolated C1 in the gap and C0 in the pitch, which caps the observed order
+    (about 1.5 from a node) while the step error stays below 1e-7 of the motion."""
     ends = []
     for dt in (4e-4, 2e-4, 1e-4, 5e-5):
         res = _run("msr1-wall", **{"simulation.duration": 0.2, "simulation.dt": dt,
-                                   "simulation.output_interval": 0.2})
+                                   "simulation.output_interval": 0.2, "hydro.model": model})
         ends.append(res.dataset.swimmer_position.values[-1])
     err = [np.linalg.norm(e - ends[-1]) for e in ends[:-1]]
-    order = np.log2(err[0] / err[1])
-    assert order > 3.0
-    assert err[1] < 1e-3 * np.linalg.norm(ends[-1] - ends[0] + 1e-6)
+    moved = np.linalg.norm(ends[-1] - res.dataset.swimmer_position.values[0])
+    if model == "rft":
+        assert np.log2(err[0] / err[1]) > 3.0
+    assert err[2] < err[0]
+    assert err[1] < 1e-7 * moved
 
 
 def test_velocity_is_frame_invariant_in_bulk():

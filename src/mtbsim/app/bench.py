@@ -23,6 +23,7 @@ from mtbsim.model.field import field_at, make_field_spec
 from mtbsim.model.field_params import FixedMagnet
 from mtbsim.model.swimmer import make_consts, make_workspace, swimmer_velocity
 from mtbsim.physics.magnet import cuboid_field_gradient_at
+from mtbsim.simulate.hydro_cache import hydro_table_for
 from mtbsim.simulate.orientation import quaternion_from_ypr
 
 
@@ -64,14 +65,15 @@ def kernels(rows: list) -> None:
     t = _best(lambda: _loop_field(n, p, dim, M, B, G))
     rows.append(("cuboid field + gradient, one point", t / n * 1e6, "us"))
     sc = load_scenario("msr1-wall")
-    P = make_consts(sc.swimmer, sc.fluid, sc.wall)
-    W = make_workspace(P)
     spec = make_field_spec(FixedMagnet(centre=(0.0, 0.0, 0.02 + 0.62e-6)))
     r, q, v = np.array([0.0, 0.0, 0.62e-6]), quaternion_from_ypr(0.1, 0.0, 0.0), np.zeros(6)
-    _loop_swimmer(10, r, q, spec, P, W, B, G, v)
-    t = _best(lambda: _loop_swimmer(n, r, q, spec, P, W, B, G, v))
-    rows.append((f"swimmer evaluation ({P.n_segments} segments, wall, magnet, 6x6 solve)",
-                 t / n * 1e6, "us"))
+    for model, table in (("rft", None), ("calibrated", hydro_table_for(sc))):
+        P = make_consts(sc.swimmer, sc.fluid, sc.wall, table)
+        W = make_workspace(P)
+        _loop_swimmer(10, r, q, spec, P, W, B, G, v)
+        t = _best(lambda P=P, W=W: _loop_swimmer(n, r, q, spec, P, W, B, G, v))
+        rows.append((f"swimmer evaluation, {model} ({P.n_segments} segments, wall, magnet, "
+                     "6x6 solve)", t / n * 1e6, "us"))
 
 
 def free_swimming(rows: list) -> None:

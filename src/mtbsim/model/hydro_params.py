@@ -14,8 +14,9 @@ MAX_RESOLUTION = 16
 class Hydro(Record):
     """Which hydrodynamic model gives the swimmer's resistance and propulsion."""
 
-    model: Literal["rft", "calibrated", "reference"] = "rft"
-    """``rft``: resistive-force theory for the flagellum and sphere wall factors for the
+    model: Literal["rft", "calibrated", "reference"] = "calibrated"
+    """Default ``calibrated`` (the species' tail rates are set for it). ``rft``:
+    resistive-force theory for the flagellum and sphere wall factors for the
     head (docs/model.md); ``calibrated``: tables of the regularized-Stokeslet reference
     interpolated at run time (built once per geometry, cached on disk);
     ``reference``: the regularized-Stokeslet solve itself, pose by pose (validation;

@@ -18,9 +18,11 @@ _MSR1 = {
     "helix_pitch": (1.5e-6, "estimate: typical bacterial flagellum 1-2.5 um (NOTES)"),
     "tail_length": (6.0e-6, "estimate: a few micrometres (NOTES), 4 helical turns"),
     "filament_radius": (12e-9, "estimate: filament radius 10-12 nm (NOTES)"),
-    "tail_rate": (2 * 3.141592653589793 * 130.0,
-                  "estimate: ~100 Hz flagellar rotation (NOTES); 130 Hz puts the "
-                  "free-swimming speed at 25 um/s, in the measured range"),
+    "tail_rate": (2 * 3.141592653589793 * 177.0,
+                  "estimate: ~100 Hz flagellar rotation (NOTES); 177 Hz puts the "
+                  "free-swimming speed at 25 um/s, in the measured range, under the "
+                  "default calibrated hydrodynamics (docs/validation.md; 130 Hz did "
+                  "under resistive-force theory)"),
 }
 
 _AMB1 = {

@@ -26,7 +26,7 @@ from mtbsim.physics.magnet import magnetic_wrench
 RFT_MODELS = {"gray-hancock": 0, "lighthill": 1}
 HYDRO_RFT = 0
 HYDRO_CALIBRATED = 1
-_NO_TABLE = (np.zeros((2, 2, 1, N_ENTRIES)), np.zeros(2), np.zeros(2))
+_NO_TABLE = (np.zeros((2, 2, 1, 2 * N_ENTRIES)), np.zeros(2), np.zeros(2))
 
 
 class SwimmerConsts(NamedTuple):

@@ -2,7 +2,8 @@
 
 The table (:mod:`mtbsim.physics.hydro.calibrated`) depends on the swimmer's shape and
 the reference's resolution only (it is stored for unit viscosity; resistance and
-propulsion scale with ``mu``). It is kept in
+propulsion scale with ``mu``). The tables of the shipped species at the default
+resolution come with the package (``mtbsim/hydro_tables/``); any other is kept in
 ``$XDG_CACHE_HOME/mtbsim/hydro/<hash>.npz`` (default ``~/.cache``; ``MTBSIM_CACHE_DIR``
 overrides the folder), the hash taken over the geometry, the resolution, the table's
 nodes and a format version. Writing goes to a temporary file renamed into place, so a
@@ -14,6 +15,7 @@ import json
 import os
 import sys
 from concurrent.futures import ProcessPoolExecutor
+from importlib import resources
 from pathlib import Path
 from typing import NamedTuple
 
@@ -25,10 +27,11 @@ from mtbsim.physics.hydro.calibrated import (
     PITCH_NODES,
     fourier_coefficients,
     free_space_layer,
+    monotone_slopes,
     table_node,
 )
 
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
 
 
 class HydroTableError(ValueError):
@@ -124,21 +127,37 @@ def build_table(geometry: dict, resolution: int, workers: int = 2,
         raise HydroTableError("hydro.model: cannot build the calibration table for this "
                               "geometry: the reference resistance is not positive definite "
                               "(does the flagellum cut through the head?)")
-    table = np.moveaxis(fourier_coefficients(np.moveaxis(samples, 2, 0)), 0, 2)
-    return HydroTable(np.ascontiguousarray(table), np.log(np.array(GAP_NODES) * b),
-                      np.array(PITCH_NODES))
+    coeffs = np.moveaxis(fourier_coefficients(np.moveaxis(samples, 2, 0)), 0, 2)
+    log_gaps = np.log(np.array(GAP_NODES) * b)
+    slopes = np.zeros_like(coeffs)
+    slopes[:-1] = monotone_slopes(log_gaps, coeffs[:-1])
+    table = np.concatenate((coeffs, slopes), axis=-1)
+    return HydroTable(np.ascontiguousarray(table), log_gaps, np.array(PITCH_NODES))
+
+
+def _read(path) -> HydroTable | None:
+    try:
+        with np.load(path) as data:
+            return HydroTable(data["table"], data["log_gaps"], data["pitches"])
+    except (OSError, KeyError, ValueError):
+        return None  # unreadable: rebuilt
 
 
 def load_or_build(geometry: dict, resolution: int, workers: int = 2,
                   progress: bool = True) -> HydroTable:
-    """The cached table for ``geometry``, built and stored on first use."""
-    path = cache_dir() / f"{table_key(geometry, resolution)}.npz"
+    """The table for ``geometry``: shipped, cached, or built and stored on first use."""
+    name = f"{table_key(geometry, resolution)}.npz"
+    shipped = resources.files("mtbsim") / "hydro_tables" / name
+    if shipped.is_file():
+        with resources.as_file(shipped) as p:
+            table = _read(p)
+        if table is not None:
+            return table
+    path = cache_dir() / name
     if path.is_file():
-        try:
-            with np.load(path) as data:
-                return HydroTable(data["table"], data["log_gaps"], data["pitches"])
-        except (OSError, KeyError, ValueError):
-            pass  # unreadable: rebuilt below
+        table = _read(path)
+        if table is not None:
+            return table
     table = build_table(geometry, resolution, workers, progress)
     try:
         path.parent.mkdir(parents=True, exist_ok=True)

@@ -53,18 +53,20 @@ def model_velocity(scenario, position, quaternion, phase, model):
     return v
 
 
-def phase_averaged(scenario, height, model, n_phases=12):
+def phase_averaged(scenario, height, model, n_phases=12, pitch=0.0):
     """Phase-averaged ``(speed, spin, yaw rate, pitch rate, drift)`` at a centre height
-    (m; ``None`` for bulk, no wall), the cell flat and heading along lab x.
+    (m; ``None`` for bulk, no wall), heading along lab x at ``pitch`` (rad, nose up).
 
-    Units m/s, rad/s, rad/s, rad/s, m/s; pitch rate positive nose up.
+    Speed and spin along and about the body axis ``e``; the yaw and pitch rates are
+    those of ``e`` (from ``de/dt = Omega x e``, so the spin about a tilted axis does not
+    count as yaw); drift the vertical velocity. Units m/s, rad/s, rad/s, rad/s, m/s.
     """
     sc = scenario
     if height is None:
         sc = scenario.model_copy(update={"wall": scenario.wall.model_copy(
             update={"enabled": False})})
     pos = np.array([0.0, 0.0, 0.0 if height is None else height])
-    q = quaternion_from_ypr(0.0, 0.0, 0.0)
+    q = quaternion_from_ypr(0.0, pitch, 0.0)
     acc = np.zeros(6)
     for k in range(n_phases):
         phase = 2.0 * np.pi * k / n_phases
@@ -73,4 +75,7 @@ def phase_averaged(scenario, height, model, n_phases=12):
         else:
             acc += model_velocity(sc, pos, q, phase, model)
     v = acc / n_phases
-    return v[0], v[3], v[5], -v[4], v[2]
+    e = np.array([np.cos(pitch), 0.0, np.sin(pitch)])
+    de = np.cross(v[3:], e)
+    return (float(v[:3] @ e), float(v[3:] @ e), float(de[1] / e[0]),
+            float(de[2] / np.cos(pitch)), float(v[2]))

@@ -15,8 +15,10 @@ time (:func:`calibrated_resistance`):
 
 * ``psi``: trigonometric interpolation of the ``N_PSI`` equally spaced samples (their
   discrete Fourier coefficients are stored);
-* ``delta``: cubic Lagrange interpolation in ``ln delta`` over the four nearest of the
-  nodes ``GAP_NODES * b`` (the yaw and pitch rates change sign and curve between them);
+* ``delta``: monotone cubic Hermite interpolation (Fritsch & Butland slopes, stored) in
+  ``ln delta`` between the nodes ``GAP_NODES * b`` (the yaw and pitch rates curve
+  between them, and a pitched cell's values change steeply where its flagellum reaches
+  the wall: no overshoot);
   below the first node the value there (the contact springs act at contact); above the
   last node linear in ``1/h`` to the free-space value at ``1/h = 0`` (wall effects decay
   like ``1/h``);
@@ -36,8 +38,10 @@ from mtbsim.physics.hydro.stokeslets import swimmer_problem
 
 GAP_NODES = (0.2, 0.35, 0.6, 1.0, 1.6, 2.6, 4.5, 8.0, 16.0)
 """Head gaps of the table, in units of the semi-minor axis ``b``."""
-PITCH_NODES = (-0.2, -0.07, 0.0, 0.07, 0.2)
-"""Pitches of the table, rad (nose up positive)."""
+PITCH_NODES = (-0.2, -0.08, -0.04, -0.02, -0.008, 0.0, 0.008, 0.02, 0.04, 0.08, 0.2)
+"""Pitches of the table, rad (nose up positive). Dense near zero: a cell lying almost
+flat near the wall turns its yaw rate over with a pitch of less than 0.01 rad (the
+flagellum's far end comes within a micrometre of the wall, docs/validation.md)."""
 N_PSI = 6
 """Samples of the flagellum angle ``psi`` over one turn."""
 N_ENTRIES = 42
@@ -107,6 +111,26 @@ def fourier_coefficients(samples):
     return coeffs
 
 
+def monotone_slopes(x, y):
+    """Fritsch-Butland slopes ``dy/dx`` at the nodes ``x`` (n,) of ``y`` (n, ...):
+    the weighted harmonic mean of the neighbouring secants where they agree in sign,
+    zero where they do not, the one-sided secant at the ends. The cubic Hermite
+    interpolant with these slopes has no overshoot."""
+    h = np.diff(x)
+    d = np.diff(y, axis=0) / h.reshape(-1, *([1] * (y.ndim - 1)))
+    m = np.empty_like(y)
+    m[0] = d[0]
+    m[-1] = d[-1]
+    for i in range(1, len(x) - 1):
+        h1, h2 = h[i - 1], h[i]
+        d1, d2 = d[i - 1], d[i]
+        same = d1 * d2 > 0.0
+        with np.errstate(divide="ignore", invalid="ignore"):
+            w = 3.0 * (h1 + h2) / ((2.0 * h2 + h1) / d1 + (h2 + 2.0 * h1) / d2)
+        m[i] = np.where(same, w, 0.0)
+    return m
+
+
 def free_space_layer(free_samples):
     """Free-space samples (taken at pitch 0) rotated to every table pitch.
 
@@ -148,9 +172,10 @@ def calibrated_resistance(table, log_gaps, pitches, a, b, R, height, phase, K_ou
 
     Parameters
     ----------
-    table : ndarray (n_gap + 1, n_pitch, N_PSI, N_ENTRIES)
-        Fourier coefficients in ``psi`` of ``K'`` and ``p'`` (module docstring); the
-        last gap layer is free space.
+    table : ndarray (n_gap + 1, n_pitch, N_PSI, 2 N_ENTRIES)
+        Fourier coefficients in ``psi`` of ``K'`` and ``p'`` (module docstring), then
+        their slopes in ``ln delta`` (:func:`monotone_slopes`); the last gap layer is
+        free space.
     log_gaps : ndarray (n_gap,)
         ``ln`` of the gap nodes (m).
     pitches : ndarray (n_pitch,)
@@ -188,9 +213,10 @@ def calibrated_resistance(table, log_gaps, pitches, a, b, R, height, phase, K_ou
         if 2 * k < n_c:
             basis[2 * k] = np.sin(k * psi)
     n_gap = log_gaps.shape[0]
+    n_e = table.shape[3] // 2
     gap = height - spheroid_half_height(a, b, R)
-    # gap: cubic Lagrange in ln(gap) over the four nearest nodes, clamped to the ends;
-    # above the last node linear in 1/h towards free space
+    # gap: cubic Hermite in ln(gap) with the stored monotone slopes, clamped to the
+    # ends; above the last node linear in 1/h towards free space
     free_w = 0.0
     x = log_gaps[n_gap - 1]
     if not np.isfinite(height):
@@ -200,32 +226,34 @@ def calibrated_resistance(table, log_gaps, pitches, a, b, R, height, phase, K_ou
         free_w = 1.0 - h_top / height
     else:
         x = max(np.log(max(gap, 1e-300)), log_gaps[0])
-    i_g, _ = _bracket(log_gaps, x)
-    s0 = min(max(i_g - 1, 0), n_gap - 4)
-    w_gap = np.empty(4)
-    for k in range(4):
-        w = 1.0
-        for m in range(4):
-            if m != k:
-                w *= (x - log_gaps[s0 + m]) / (log_gaps[s0 + k] - log_gaps[s0 + m])
-        w_gap[k] = w * (1.0 - free_w)
+    i_g, t = _bracket(log_gaps, x)
+    dx = log_gaps[i_g + 1] - log_gaps[i_g]
+    t2 = t * t
+    t3 = t2 * t
+    live = 1.0 - free_w
+    h00 = (2.0 * t3 - 3.0 * t2 + 1.0) * live
+    h10 = (t3 - 2.0 * t2 + t) * dx * live
+    h01 = (-2.0 * t3 + 3.0 * t2) * live
+    h11 = (t3 - t2) * dx * live
     i_p, w_p = _bracket(pitches, theta)
-    vals = np.zeros(table.shape[3])
+    vals = np.zeros(n_e)
     for cp in range(2):
         wp = (1.0 - w_p) if cp == 0 else w_p
-        for cg in range(5):
-            if cg < 4:
-                layer = s0 + cg
-                w = wp * w_gap[cg]
-            else:
-                layer = n_gap
-                w = wp * free_w
-            if w == 0.0:
-                continue
-            for c in range(n_c):
-                wc = w * basis[c]
-                for e in range(table.shape[3]):
-                    vals[e] += wc * table[layer, i_p + cp, c, e]
+        ip = i_p + cp
+        if wp == 0.0:
+            continue
+        for c in range(n_c):
+            wc = wp * basis[c]
+            a0 = wc * h00
+            a1 = wc * h10
+            a2 = wc * h01
+            a3 = wc * h11
+            af = wc * free_w
+            for e in range(n_e):
+                vals[e] += (a0 * table[i_g, ip, c, e] + a1 * table[i_g, ip, c, n_e + e]
+                            + a2 * table[i_g + 1, ip, c, e]
+                            + a3 * table[i_g + 1, ip, c, n_e + e]
+                            + af * table[n_gap, ip, c, e])
     # K = T K' T^T with T = blkdiag(Rz, Rz), p = T p'
     for bi in range(2):
         for bj in range(2):
