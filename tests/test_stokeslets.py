@@ -39,10 +39,12 @@ NO_POINTS = (np.zeros((0, 3)), np.zeros(0), np.zeros((0, 3)), np.zeros(0))
 
 
 def surface_resistance(a, b, n_rings, height=None, ref=None):
-    """Resistance of a spheroid (body x along lab x) with or without the wall at z = 0."""
+    """Resistance of a spheroid (body x along lab x) with or without the wall at z = 0,
+    the wall refinement not capped (the method itself)."""
     wall = height is not None
     centre = np.array([0.0, 0.0, height if wall else 0.0])
-    pts, eps, nrm, area = spheroid_surface(a, b, n_rings, centre=centre, wall=wall)
+    pts, eps, nrm, area = spheroid_surface(a, b, n_rings, centre=centre, wall=wall,
+                                           min_wall_spacing=0.0)
     return rigid_resistance(pts, eps, nrm, area, np.zeros((0, 3)), np.zeros(0),
                             centre if ref is None else ref, 0.0, wall, 1.0)
 
@@ -178,7 +180,7 @@ def test_sphere_near_the_wall(d):
 @pytest.mark.slow
 def test_sphere_near_the_wall_at_a_tenth_of_the_radius():
     d = 0.1
-    K = surface_resistance(1.0, 1.0, 14, height=1.0 + d)
+    K = surface_resistance(1.0, 1.0, 8, height=1.0 + d)
     assert K[2, 2] / (6 * np.pi) == pytest.approx(brenner_reference(d), rel=2e-2)
     assert K[0, 0] / (6 * np.pi) == pytest.approx(oneill_reference(d, "translation"), rel=2e-2)
     assert K[4, 4] / (8 * np.pi) == pytest.approx(oneill_reference(d, "rotation"), rel=2e-2)

@@ -126,7 +126,8 @@ def test_calibrated_matches_the_reference_for_the_preset(height, pitch):
     if height is not None:  # in bulk the averaged yaw and pitch rates vanish
         assert cal[2] == pytest.approx(ref[2], rel=0.10)  # yaw
         assert cal[3] == pytest.approx(ref[3], rel=0.10)  # pitch
-    assert cal[4] == pytest.approx(ref[4], rel=0.10)  # drift in height
+    # drift in height: 10 %, or 0.01 um/s (4e-4 of the speed) where it crosses zero
+    assert cal[4] == pytest.approx(ref[4], rel=0.10, abs=1e-8)
 
 
 @pytest.mark.parametrize("model", ["rft", pytest.param("calibrated", marks=pytest.mark.slow)])

@@ -31,7 +31,7 @@ from mtbsim.physics.hydro.calibrated import (
     table_node,
 )
 
-FORMAT_VERSION = 2
+FORMAT_VERSION = 3
 
 
 class HydroTableError(ValueError):

@@ -28,7 +28,7 @@ Discretisation:
 
 * the head, a prolate spheroid (semi-axes ``a, b, b``), by point forces on its surface
   (:func:`spheroid_surface`): rings about the body axis with a local spacing
-  ``h = (pi / n) min(rho_c, WALL_GRADING (z - z_wall))``, ``rho_c`` the smaller principal
+  ``h = min(pi rho_c, max(2 (z - z_wall), pi b / 2)) / n``, ``rho_c`` the smaller principal
   radius of curvature (fine at the slender head's poles) and ``z - z_wall`` the distance
   to the wall (fine in the lubrication gap), ``n`` the resolution; each point's
   regularization is its own spacing, ``eps = EPS_SURFACE sqrt(area)``, and the leading
@@ -66,8 +66,11 @@ GAUSS_IMAGE = 4
 MIN_RESOLUTION = 4
 """Coarsest resolution accepted by the model records (about 3 % from the converged free
 speed of the MSR-1 swimmer, docs/validation.md)."""
-WALL_GRADING = 4.0
-"""Surface spacing over the distance to the wall at resolution 1 (``h = min(S, 8 z) / n``)."""
+WALL_GRADING = 2.0
+"""Surface spacing over the distance to the wall at resolution 1 (``h = 2 z / n`` near it)."""
+MIN_WALL_SPACING = 0.5
+"""The wall refinement stops at half the free spacing ``pi b / n``: gaps below
+about ``0.8 b`` are resolved less finely (a cost limit)."""
 TAIL_CLEARANCE = 3.0
 """Lowest height of the flagellum's centreline nodes, in filament radii above the wall:
 a pose that would put the flagellum lower (kept off in the simulation by the contact
@@ -225,15 +228,15 @@ def segment_blakelet(x, P0, P1, eps, z_wall, wall, out):
 
 
 def spheroid_surface(a, b, n_rings, R=None, centre=None, z_wall=0.0, wall=False,
-                     grading=WALL_GRADING):
+                     grading=WALL_GRADING, min_wall_spacing=MIN_WALL_SPACING):
     """Lab-frame surface points of a prolate spheroid and their regularizations.
 
     Rings about the body axis, placed along the meridian of the generating ellipse
     (``x = a cos t``, ``rho = b sin t``) with the ring step the smallest local size on
     the ring; on each ring the points are spaced by the local size along the ring:
 
-        h(p) = (pi / n_rings) min(rho_c(p), grading (z(p) - z_wall))   (with the wall)
-        h(p) = (pi / n_rings) rho_c(p)                                  (without)
+        h(p) = min(pi rho_c(p), max(grading (z(p) - z_wall), min_wall_spacing pi b)) / n_rings
+        h(p) = pi rho_c(p) / n_rings                                  (without)
 
     ``rho_c`` the smaller principal radius of curvature. Near the wall the spacing
     follows the distance to it, which resolves the lubrication gap. Each point gets
@@ -256,6 +259,8 @@ def spheroid_surface(a, b, n_rings, R=None, centre=None, z_wall=0.0, wall=False,
         Grade the spacing towards the wall.
     grading : float
         ``h / (z - z_wall)`` at ``n_rings = 1`` (dimensionless).
+    min_wall_spacing : float
+        Lower bound of the wall refinement, in units of ``pi b / n_rings`` (0: none).
 
     Returns
     -------
@@ -280,7 +285,8 @@ def spheroid_surface(a, b, n_rings, R=None, centre=None, z_wall=0.0, wall=False,
         if not wall:
             return h
         z = centre[2] - z_wall + R[2, 0] * x + rho * (R[2, 1] * np.cos(ang) + R[2, 2] * np.sin(ang))
-        return np.minimum(h, grading * np.maximum(z, 1e-3 * b) / n_rings)
+        wall_h = np.maximum(grading * z, min_wall_spacing * np.pi * b) / n_rings
+        return np.minimum(h, wall_h)
 
     # ring step: the finest size on the ring
     ring_h = np.array([size(a * np.cos(u), b * np.sin(u), phim).min() for u in tm])
