@@ -180,7 +180,7 @@ def hydro_table_for(scenario):
     ------
     HydroTableError
         If the table cannot be built, or for ``"reference"``, which is evaluated pose by
-        pose (:func:`mtbsim.simulate.hydro_validation.reference_velocity`), about a second
+        pose (:func:`mtbsim.simulate.hydro_validation.reference_velocity`), 0.1-1 s
         per evaluation, and is not time-stepped.
     """
     hydro = scenario.hydro
@@ -189,6 +189,6 @@ def hydro_table_for(scenario):
     if hydro.model == "reference":
         raise ReferenceNotStepped(
             "hydro.model: 'reference' is evaluated pose by pose (docs/validation.md), "
-            "about a second per evaluation, and is not time-stepped; use 'calibrated'")
+            "0.1-1 s per evaluation, and is not time-stepped; use 'calibrated'")
     return load_or_build(geometry_of(scenario.swimmer), hydro.resolution,
                          workers=min(2, os.cpu_count() or 1))

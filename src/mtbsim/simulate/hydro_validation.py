@@ -1,7 +1,7 @@
 """The swimmer's velocity from each hydrodynamic model, pose by pose (docs/validation.md).
 
 ``reference_velocity`` is the ``hydro.model = "reference"`` evaluation: the
-regularized-Stokeslet solve of the whole swimmer at one pose (about a second).
+regularized-Stokeslet solve of the whole swimmer at one pose (0.1-1 s).
 ``model_velocity`` evaluates ``rft`` or ``calibrated`` through the stepper's own
 compiled function. ``phase_averaged`` averages either over the tail phase at a fixed
 pose (the cell held flat, heading along lab x, centre at a given height): free speed,
