@@ -79,7 +79,7 @@ def test_lookup_reproduces_the_reference_in_any_yaw_and_roll(node, yaw, roll, j)
     K = np.empty((6, 6))
     prop = np.empty(6)
     calibrated_resistance(table, log_gaps, pitches, GEOMETRY["a"], GEOMETRY["b"], R, height,
-                          phase, K, prop)
+                          phase, np.zeros((5, 42)), K, prop)
     K_ref, p_ref, _, _ = swimmer_problem(**GEOMETRY, R=R, centre=np.array([0, 0, height]),
                                          phase=phase, z_wall=0.0, wall=True, viscosity=1.0,
                                          n_rings=4, segments_per_turn=8)
@@ -98,7 +98,7 @@ def test_far_above_the_wall_the_lookup_tends_to_free_space(node):
     out = []
     for h in (GAP_NODES[-1] * GEOMETRY["b"], 1e-3, np.inf):
         calibrated_resistance(table, log_gaps, pitches, GEOMETRY["a"], GEOMETRY["b"], R, h,
-                              0.0, K, prop)
+                              0.0, np.zeros((5, 42)), K, prop)
         out.append(K[0, 0])
     ref = samples[0, 0]
     assert out[0] == pytest.approx(ref, rel=1e-3)

@@ -86,8 +86,8 @@ def test_u_turn_reverses_the_heading():
 @pytest.mark.parametrize("model", ["rft", "calibrated"])
 def test_converges_at_fourth_order_under_step_refinement(model):
     """RK4's order on the smooth rft model; the calibrated model's table is
-    interpolated C1 in the gap and C0 in the pitch, which caps the observed order
-    (about 1.5 from a node) while the step error stays below 1e-7 of the motion."""
+    interpolated C1 only, which makes the observed order irregular while the step
+    error stays below 1e-7 of the motion."""
     ends = []
     for dt in (4e-4, 2e-4, 1e-4, 5e-5):
         res = _run("msr1-wall", **{"simulation.duration": 0.2, "simulation.dt": dt,

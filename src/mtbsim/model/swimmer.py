@@ -74,6 +74,7 @@ class Workspace(NamedTuple):
     Tm: np.ndarray
     m: np.ndarray
     active: np.ndarray
+    hydro: np.ndarray
 
 
 def make_consts(swimmer, fluid, wall, table=None) -> SwimmerConsts:
@@ -109,6 +110,7 @@ def make_workspace(P: SwimmerConsts) -> Workspace:
         R=np.zeros((3, 3)), K=np.zeros((6, 6)), Kt=np.zeros((6, 6)), chol=np.zeros((6, 6)),
         F=np.zeros(6), prop=np.zeros(6), points=np.zeros((n, 3)), low=np.zeros(3),
         Fm=np.zeros(3), Tm=np.zeros(3), m=np.zeros(3), active=np.zeros(n + 1, np.bool_),
+        hydro=np.zeros((5, N_ENTRIES)),
     )
 
 
@@ -162,7 +164,7 @@ def swimmer_velocity(r, q, phase, B, G, P, W, h_implicit, v):
                         P.mu, P.wall, P.z_wall, P.rft_model, W.Kt, W.prop, W.points)
     if P.hydro_model == HYDRO_CALIBRATED:
         calibrated_resistance(P.table, P.log_gaps, P.pitches, P.a, P.b, R,
-                              height if P.wall else np.inf, phase, W.K, W.prop)
+                              height if P.wall else np.inf, phase, W.hydro, W.K, W.prop)
         for i in range(6):
             W.F[i] = P.mu * P.tail_rate * W.prop[i]
             for j in range(6):

@@ -22,7 +22,8 @@ time (:func:`calibrated_resistance`):
   below the first node the value there (the contact springs act at contact); above the
   last node linear in ``1/h`` to the free-space value at ``1/h = 0`` (wall effects decay
   like ``1/h``);
-* ``theta``: linear between the nodes ``PITCH_NODES``, held beyond them;
+* ``theta``: monotone cubic Hermite between the nodes ``PITCH_NODES`` (slopes from the
+  four nearest, as for the gap), held beyond them;
 * rotated to the lab: ``K = T K' T^T``, ``p = T p'``, ``T = blkdiag(Rz(beta), Rz(beta))``.
 
 Nodes where the flagellum would reach below the wall (a pitched cell low down) are
@@ -167,7 +168,8 @@ def _bracket(nodes, x):
 
 
 @njit(cache=True, error_model="numpy")
-def calibrated_resistance(table, log_gaps, pitches, a, b, R, height, phase, K_out, prop_out):
+def calibrated_resistance(table, log_gaps, pitches, a, b, R, height, phase, scratch, K_out,
+                          prop_out):
     """Swimmer resistance and propulsion per unit tail rate from the calibration table.
 
     Parameters
@@ -188,6 +190,9 @@ def calibrated_resistance(table, log_gaps, pitches, a, b, R, height, phase, K_ou
         Head centre above the wall, m; ``inf`` for no wall.
     phase : float
         Tail phase, rad.
+    scratch : ndarray (5, N_ENTRIES)
+        Work space (no allocation): the values at four pitch nodes and the result
+        (``N_ENTRIES >= N_PSI``).
     K_out : ndarray (6, 6)
         Overwritten with ``K`` (lab, about the head centre).
     prop_out : ndarray (6,)
@@ -205,13 +210,6 @@ def calibrated_resistance(table, log_gaps, pitches, a, b, R, height, phase, K_ou
     roll = np.arctan2(-st * hx + ct * R[2, 1], ny)
     psi = phase + roll
     n_c = table.shape[2]
-    basis = np.empty(n_c)
-    basis[0] = 1.0
-    for k in range(1, (n_c + 1) // 2 + 1):
-        if 2 * k - 1 < n_c:
-            basis[2 * k - 1] = np.cos(k * psi)
-        if 2 * k < n_c:
-            basis[2 * k] = np.sin(k * psi)
     n_gap = log_gaps.shape[0]
     n_e = table.shape[3] // 2
     gap = height - spheroid_half_height(a, b, R)
@@ -235,25 +233,59 @@ def calibrated_resistance(table, log_gaps, pitches, a, b, R, height, phase, K_ou
     h10 = (t3 - 2.0 * t2 + t) * dx * live
     h01 = (-2.0 * t3 + 3.0 * t2) * live
     h11 = (t3 - t2) * dx * live
-    i_p, w_p = _bracket(pitches, theta)
-    vals = np.zeros(n_e)
-    for cp in range(2):
-        wp = (1.0 - w_p) if cp == 0 else w_p
-        ip = i_p + cp
-        if wp == 0.0:
-            continue
+    # pitch: the gap-interpolated values at the four nodes around theta, then a
+    # monotone cubic Hermite in theta (C1; held beyond the end nodes)
+    n_p = pitches.shape[0]
+    th = min(max(theta, pitches[0]), pitches[n_p - 1])
+    i_p, t_p = _bracket(pitches, th)
+    p0 = min(max(i_p - 1, 0), n_p - 4)
+    for c in range(n_c):  # the Fourier basis in psi, kept in the result row meanwhile
+        if c == 0:
+            scratch[4, c] = 1.0
+        elif c % 2 == 1:
+            scratch[4, c] = np.cos(((c + 1) // 2) * psi)
+        else:
+            scratch[4, c] = np.sin((c // 2) * psi)
+    for k in range(4):
+        ip = p0 + k
+        for e in range(n_e):
+            scratch[k, e] = 0.0
         for c in range(n_c):
-            wc = wp * basis[c]
-            a0 = wc * h00
-            a1 = wc * h10
-            a2 = wc * h01
-            a3 = wc * h11
-            af = wc * free_w
+            bc = scratch[4, c]
+            a0 = bc * h00
+            a1 = bc * h10
+            a2 = bc * h01
+            a3 = bc * h11
+            af = bc * free_w
             for e in range(n_e):
-                vals[e] += (a0 * table[i_g, ip, c, e] + a1 * table[i_g, ip, c, n_e + e]
-                            + a2 * table[i_g + 1, ip, c, e]
-                            + a3 * table[i_g + 1, ip, c, n_e + e]
-                            + af * table[n_gap, ip, c, e])
+                scratch[k, e] += (a0 * table[i_g, ip, c, e]
+                                  + a1 * table[i_g, ip, c, n_e + e]
+                                  + a2 * table[i_g + 1, ip, c, e]
+                                  + a3 * table[i_g + 1, ip, c, n_e + e]
+                                  + af * table[n_gap, ip, c, e])
+    # the bracket [i_p, i_p + 1] is rows j0, j0 + 1 of the scratch
+    j0 = i_p - p0
+    hp = pitches[i_p + 1] - pitches[i_p]
+    q2 = t_p * t_p
+    q3 = q2 * t_p
+    g00 = 2.0 * q3 - 3.0 * q2 + 1.0
+    g10 = (q3 - 2.0 * q2 + t_p) * hp
+    g01 = -2.0 * q3 + 3.0 * q2
+    g11 = (q3 - q2) * hp
+    for e in range(n_e):
+        y0 = scratch[j0, e]
+        y1 = scratch[j0 + 1, e]
+        d = (y1 - y0) / hp
+        m0 = d
+        m1 = d
+        if j0 > 0:
+            m0 = _fb_slope(pitches[i_p] - pitches[i_p - 1], hp,
+                           (y0 - scratch[j0 - 1, e]) / (pitches[i_p] - pitches[i_p - 1]), d)
+        if j0 + 2 < 4:
+            h2 = pitches[i_p + 2] - pitches[i_p + 1]
+            m1 = _fb_slope(hp, h2, d, (scratch[j0 + 2, e] - y1) / h2)
+        scratch[4, e] = g00 * y0 + g10 * m0 + g01 * y1 + g11 * m1
+    vals = scratch[4]
     # K = T K' T^T with T = blkdiag(Rz, Rz), p = T p'
     for bi in range(2):
         for bj in range(2):
@@ -274,6 +306,15 @@ def calibrated_resistance(table, log_gaps, pitches, a, b, R, height, phase, K_ou
             for k in range(3):
                 s += _rz(cb, sb, i, k) * vals[36 + 3 * bi + k]
             prop_out[3 * bi + i] = s
+
+
+@njit(cache=True, inline="always")
+def _fb_slope(h1, h2, d1, d2):
+    """Fritsch-Butland slope at a node between secants ``d1`` (step ``h1``) and ``d2``
+    (step ``h2``): zero where they differ in sign (as :func:`monotone_slopes`)."""
+    if d1 * d2 <= 0.0:
+        return 0.0
+    return 3.0 * (h1 + h2) / ((2.0 * h2 + h1) / d1 + (h2 + 2.0 * h1) / d2)
 
 
 @njit(cache=True, inline="always")
