@@ -13,6 +13,7 @@ from pydantic import AfterValidator, Field, model_validator
 
 from mtbsim.model.arm_params import Arm, Control
 from mtbsim.model.field_params import FieldSource, FixedMagnet, NoField
+from mtbsim.model.hydro_params import Hydro
 from mtbsim.model.records import Quantity, Record, Vector3
 from mtbsim.model.rig_params import Noise, Sensing
 from mtbsim.model.swimmer_params import Fluid, Swimmer, Wall
@@ -127,6 +128,7 @@ class Scenario(Record):
     swimmer: Swimmer
     fluid: Fluid = Fluid()
     wall: Wall = Wall()
+    hydro: Hydro = Hydro()
     initial: Initial = Initial()
     field: FieldSource = NoField()
     simulation: Simulation = Simulation()

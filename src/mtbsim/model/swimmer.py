@@ -19,10 +19,14 @@ from mtbsim.physics.contact import (
 )
 from mtbsim.physics.gravity import STANDARD_GRAVITY, net_weight
 from mtbsim.physics.hydro import head_resistance_lab, tail_resistance_lab
+from mtbsim.physics.hydro.calibrated import N_ENTRIES, calibrated_resistance
 from mtbsim.physics.linalg import quat_to_matrix, solve_spd
 from mtbsim.physics.magnet import magnetic_wrench
 
 RFT_MODELS = {"gray-hancock": 0, "lighthill": 1}
+HYDRO_RFT = 0
+HYDRO_CALIBRATED = 1
+_NO_TABLE = (np.zeros((2, 2, 1, 2 * N_ENTRIES)), np.zeros(2), np.zeros(2))
 
 
 class SwimmerConsts(NamedTuple):
@@ -49,6 +53,10 @@ class SwimmerConsts(NamedTuple):
     z_wall: float
     k_contact: float
     c_contact: float
+    hydro_model: int
+    table: np.ndarray
+    log_gaps: np.ndarray
+    pitches: np.ndarray
 
 
 class Workspace(NamedTuple):
@@ -66,10 +74,15 @@ class Workspace(NamedTuple):
     Tm: np.ndarray
     m: np.ndarray
     active: np.ndarray
+    hydro: np.ndarray
 
 
-def make_consts(swimmer, fluid, wall) -> SwimmerConsts:
-    """Pack validated records into :class:`SwimmerConsts`."""
+def make_consts(swimmer, fluid, wall, table=None) -> SwimmerConsts:
+    """Pack validated records into :class:`SwimmerConsts`.
+
+    ``table``: ``(table, log_gaps, pitches)`` of the calibrated hydrodynamic model
+    (:mod:`mtbsim.simulate.hydro_cache`); None selects resistive-force theory.
+    """
     a, b = swimmer.head_semi_major, swimmer.head_semi_minor
     r_eq = b if swimmer.head_wall_radius == "semi-minor" else (a * b * b) ** (1.0 / 3.0)
     return SwimmerConsts(
@@ -83,6 +96,10 @@ def make_consts(swimmer, fluid, wall) -> SwimmerConsts:
         mu=fluid.viscosity, rho_fluid=fluid.density, g=STANDARD_GRAVITY,
         wall=wall.enabled, z_wall=wall.height,
         k_contact=wall.contact_stiffness, c_contact=wall.contact_damping,
+        hydro_model=HYDRO_RFT if table is None else HYDRO_CALIBRATED,
+        table=(_NO_TABLE if table is None else table)[0],
+        log_gaps=(_NO_TABLE if table is None else table)[1],
+        pitches=(_NO_TABLE if table is None else table)[2],
     )
 
 
@@ -93,6 +110,7 @@ def make_workspace(P: SwimmerConsts) -> Workspace:
         R=np.zeros((3, 3)), K=np.zeros((6, 6)), Kt=np.zeros((6, 6)), chol=np.zeros((6, 6)),
         F=np.zeros(6), prop=np.zeros(6), points=np.zeros((n, 3)), low=np.zeros(3),
         Fm=np.zeros(3), Tm=np.zeros(3), m=np.zeros(3), active=np.zeros(n + 1, np.bool_),
+        hydro=np.zeros((5, N_ENTRIES)),
     )
 
 
@@ -103,18 +121,32 @@ def swimmer_resistance(r, q, phase, P, W):
     ``W.K`` (6, 6) maps ``[U; Omega]`` (lab, about the head centre) to the wrench the
     body exerts on the fluid, SI; also leaves ``W.R`` (body -> lab), the tail's
     propulsive wrench ``W.prop`` and its sample points ``W.points`` set. The one
-    assembly used by :func:`swimmer_velocity` and by the thermal noise.
+    assembly used by :func:`swimmer_velocity` and by the thermal noise; with
+    ``P.hydro_model == HYDRO_CALIBRATED`` the whole swimmer's resistance and
+    propulsion come from the calibration table
+    (:func:`~mtbsim.physics.hydro.calibrated.calibrated_resistance`, scaled by ``mu``
+    and the tail rate).
     """
     R = W.R
     quat_to_matrix(q, R)
     height = r[2] - P.z_wall
-    head_resistance_lab(P.a, P.b, P.r_eq, P.mu, R, height, P.wall, W.K)
+    # the RFT tail also gives the segment positions used by the contact springs
     tail_resistance_lab(r, R, phase, P.helix_radius, P.pitch, P.tail_length,
                         P.filament_radius, P.a, P.chirality, P.tail_rate, P.n_segments,
                         P.mu, P.wall, P.z_wall, P.rft_model, W.Kt, W.prop, W.points)
-    for i in range(6):
-        for j in range(6):
-            W.K[i, j] += W.Kt[i, j]
+    if P.hydro_model == HYDRO_CALIBRATED:
+        calibrated_resistance(P.table, P.log_gaps, P.pitches, P.a, P.b, R,
+                              height if P.wall else np.inf, phase, W.hydro, W.K, W.prop)
+        scale = P.mu * P.tail_rate  # the table is per unit viscosity and tail rate
+        for i in range(6):
+            W.prop[i] *= scale
+            for j in range(6):
+                W.K[i, j] *= P.mu
+    else:
+        head_resistance_lab(P.a, P.b, P.r_eq, P.mu, R, height, P.wall, W.K)
+        for i in range(6):
+            for j in range(6):
+                W.K[i, j] += W.Kt[i, j]
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -153,6 +185,10 @@ def swimmer_velocity(r, q, phase, B, G, P, W, h_implicit, v):
     ``F_tail`` is the fluid's wrench on the tail turning relative to the body
     (eqs. 2-3), ``F_mag = [G^T m; m x B]`` (eq. 4), ``F_weight`` the net weight (eq. 6),
     ``F_contact`` the penalty springs (eq. 7). Torques are about the head centre.
+    With ``P.hydro_model == HYDRO_CALIBRATED`` the resistance of the whole swimmer and
+    ``F_tail`` come from the calibration table instead
+    (:func:`~mtbsim.physics.hydro.calibrated.calibrated_resistance`, scaled by ``mu``
+    and the tail rate).
     """
     R = W.R
     swimmer_resistance(r, q, phase, P, W)
