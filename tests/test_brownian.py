@@ -27,6 +27,9 @@ SMALL = {
     "swimmer.helix_pitch": "0.5 um", "swimmer.tail_length": "0.5 um",
     "swimmer.filament_radius": "12 nm", "swimmer.tail_rate": 0.0,
     "swimmer.tail_segments": 6, "noise.thermal": True,
+    # a geometry of its own: the calibrated model would build its table (minutes); the
+    # statistics test the noise against whichever resistance the model has
+    "hydro.model": "rft",
 }
 
 

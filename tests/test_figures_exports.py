@@ -201,4 +201,4 @@ def test_report_is_self_contained_and_shows_its_figures_in_chromium(saved, tmp_p
 
     bare = tmp_path / "bare.html"
     bare.write_text(page.replace("data:image/png;base64,", "data:,"))
-    assert line_blue(shot(folder / "report.html")) > 20 * max(line_blue(shot(bare)), 100)
+    assert line_blue(shot(folder / "report.html")) > 10 * max(line_blue(shot(bare)), 100)

@@ -113,7 +113,10 @@ SWIMMER_CASES = st.tuples(st.sampled_from(["msr1-wall", "msr1-bulk"]),
 CLOSED_LOOP_CASES = st.tuples(st.just("paper-i"),
                               _some_of([MODE, SWIMMER, FLUID, WALL, INITIAL, SIMULATION,
                                         ARM, CONTROL, FIELD]))
-BASE = {"simulation.duration": 0.003}
+BASE = {"simulation.duration": 0.003,
+        # drawn geometries would each build a calibration table (minutes): the fuzz
+        # checks validation and passivity, the calibrated model has its own tests
+        "hydro.model": "rft"}
 
 
 def _check(name, overrides, base=BASE):

@@ -163,3 +163,29 @@ def test_steer_env_passes_the_gymnasium_checker_and_is_seeded():
     (r1, o1), (r2, o2) = rollout(), rollout()
     assert np.array_equal(r1, r2) and np.array_equal(o1, o2)
     assert len(r1) == 5 and np.all(r1 <= 0.0)
+
+
+@pytest.mark.filterwarnings("ignore:.*symmetric and normalized")
+def test_path_follow_env_passes_the_checker_and_is_seeded_through_the_noise():
+    gym = pytest.importorskip("gymnasium")
+    import mtbsim.gym  # noqa: F401  (registers the environments)
+    from gymnasium.utils.env_checker import check_env
+
+    env = gym.make("mtbsim/PathFollow-v0", overrides={"simulation.duration": 0.05})
+    check_env(env.unwrapped, skip_render_check=True)
+
+    def rollout(seed):
+        obs, _ = env.reset(seed=seed)
+        out, truth = [obs], []
+        for i in range(5):
+            obs, _, terminated, truncated, info = env.step([0.1 * np.sin(i)])
+            out.append(obs)
+            truth.append(info["swimmer_position"])
+        return np.array(out), np.array(truth), terminated or truncated
+
+    (a, ta, done), (b, tb, _), (_, tc, _) = rollout(1), rollout(1), rollout(2)
+    assert np.array_equal(a, b) and np.array_equal(ta, tb)
+    assert done  # 5 periods of 10 ms end the 0.05 s run
+    assert not np.array_equal(ta, tc)  # the seed reaches the thermal noise
+    with pytest.raises(ValueError, match="control.reference.kind"):
+        gym.make("mtbsim/PathFollow-v0", scenario="paper-i")

@@ -169,7 +169,8 @@ def test_a_geometry_the_table_cannot_be_built_for_exits_2(tmp_path, monkeypatch,
                  "--set", "hydro.model=calibrated", "--set", "swimmer.tail_length=5e-6"])
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2
-    assert err[-1].startswith("mtbsim: error: hydro.model: cannot build")
+    # the run's name, then the key (mtbsim run names each failed run)
+    assert err[-1].startswith("mtbsim: error: ") and ": hydro.model: cannot build" in err[-1]
     assert not (tmp_path / "cache").exists() or not any((tmp_path / "cache").iterdir())
 
 
