@@ -168,8 +168,9 @@ def test_steer_env_passes_the_gymnasium_checker_and_is_seeded():
 @pytest.mark.filterwarnings("ignore:.*symmetric and normalized")
 def test_path_follow_env_passes_the_checker_and_is_seeded_through_the_noise():
     gym = pytest.importorskip("gymnasium")
-    import mtbsim.gym  # noqa: F401  (registers the environments)
     from gymnasium.utils.env_checker import check_env
+
+    import mtbsim.gym  # noqa: F401  (registers the environments)
 
     env = gym.make("mtbsim/PathFollow-v0", overrides={"simulation.duration": 0.05})
     check_env(env.unwrapped, skip_render_check=True)
@@ -187,5 +188,5 @@ def test_path_follow_env_passes_the_checker_and_is_seeded_through_the_noise():
     assert np.array_equal(a, b) and np.array_equal(ta, tb)
     assert done  # 5 periods of 10 ms end the 0.05 s run
     assert not np.array_equal(ta, tc)  # the seed reaches the thermal noise
-    with pytest.raises(ValueError, match="control.reference.kind"):
+    with pytest.raises(ValueError, match=r"control\.reference\.kind"):
         gym.make("mtbsim/PathFollow-v0", scenario="paper-i")
