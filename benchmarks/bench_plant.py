@@ -86,8 +86,7 @@ def main():
     t_side = min(python_side() for _ in range(5))
     n = plant.periods
     S = plant.S
-    noop = (S, int(S.step[0]), plant.every, plant.dt, plant._m, plant._phase0, plant.spec,
-            plant.spec_end, plant.P, plant.W, plant.A, tuple(a for a in plant._out))
+    noop = plant.kernel_args(int(S.step[0]), tuple(plant._out))
     t = time.perf_counter()
     for _ in range(1000):
         entry(*noop)

@@ -169,11 +169,7 @@ class Plant:
     def _advance_to(self, target: int) -> None:
         if not self.record:
             self._chunk_rows = 0
-        view = tuple(a[self._chunk_rows:] for a in self._out)
-        n = len(CLOSED_LOOP_SERIES)
-        args = (self.S, target, self.every, self.dt, self._m, self._phase0, self.spec,
-                self.spec_end, self.P, self.W, self.A, self.N, self.NW, self.R, self.RS,
-                view[:n], view[n:])
+        args = self.kernel_args(target, tuple(a[self._chunk_rows:] for a in self._out))
         if self._entry is None:
             rows, reached = closed_loop.advance(*args)
             self._entry = _entry_point(closed_loop.advance, args)
@@ -182,6 +178,14 @@ class Plant:
         self._chunk_rows += rows
         if not reached:  # the buffer holds a period's rows: call chunk() every period
             raise RuntimeError("plant output buffer full: call chunk() after each step")
+
+    def kernel_args(self, target: int, out: tuple) -> tuple:
+        """The arguments of ``closed_loop.advance`` that run the loop to swimmer step
+        ``target``, writing output rows into ``out`` (arrays of :data:`SERIES`)."""
+        n = len(CLOSED_LOOP_SERIES)
+        return (self.S, target, self.every, self.dt, self._m, self._phase0, self.spec,
+                self.spec_end, self.P, self.W, self.A, self.N, self.NW, self.R, self.RS,
+                out[:n], out[n:])
 
     def chunk(self) -> dict:
         """The output rows recorded since the last call (``record=True``), as
