@@ -12,11 +12,10 @@ from mtbsim.model.swimmer import make_consts, make_workspace, swimmer_resistance
 from mtbsim.physics.brownian import (
     BOLTZMANN,
     brownian_displacement,
-    cholesky_lower,
-    cholesky_solve,
     normal_deviates,
     rotate_quaternion,
 )
+from mtbsim.physics.linalg import cholesky_lower, cholesky_solve
 from mtbsim.simulate.orientation import quaternion_from_ypr
 
 # a small, nearly spherical cell with a short tail: fast rotational diffusion

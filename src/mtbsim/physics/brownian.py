@@ -72,51 +72,12 @@ def normal_deviates(seed, stream, counter, out):
 
 
 @njit(cache=True, error_model="numpy")
-def cholesky_lower(A, L):
-    """Lower Cholesky factor ``L`` of the symmetric positive definite ``A`` (lower
-    triangle read). Returns False when ``A`` is not positive definite."""
-    n = A.shape[0]
-    for j in range(n):
-        s = A[j, j]
-        for k in range(j):
-            s -= L[j, k] * L[j, k]
-        if s <= 0.0:
-            return False
-        d = np.sqrt(s)
-        L[j, j] = d
-        for i in range(j + 1, n):
-            s = A[i, j]
-            for k in range(j):
-                s -= L[i, k] * L[j, k]
-            L[i, j] = s / d
-        for i in range(j):
-            L[i, j] = 0.0
-    return True
-
-
-@njit(cache=True, error_model="numpy")
 def apply_inverse_transpose(L, b, x):
     """``x = L^-T b`` for a lower triangular ``L``: ``x`` has covariance ``(L L^T)^-1``
     when ``b ~ N(0, I)``."""
     n = L.shape[0]
     for i in range(n - 1, -1, -1):
         s = b[i]
-        for k in range(i + 1, n):
-            s -= L[k, i] * x[k]
-        x[i] = s / L[i, i]
-
-
-@njit(cache=True, error_model="numpy")
-def cholesky_solve(L, b, x):
-    """``x = (L L^T)^-1 b`` for a lower triangular ``L``."""
-    n = L.shape[0]
-    for i in range(n):
-        s = b[i]
-        for k in range(i):
-            s -= L[i, k] * x[k]
-        x[i] = s / L[i, i]
-    for i in range(n - 1, -1, -1):
-        s = x[i]
         for k in range(i + 1, n):
             s -= L[k, i] * x[k]
         x[i] = s / L[i, i]

@@ -45,6 +45,45 @@ def quat_rate(q, omega, out):
 
 
 @njit(cache=True, error_model="numpy")
+def cholesky_lower(A, L):
+    """Lower Cholesky factor ``L`` of the symmetric positive definite ``A`` (lower
+    triangle read). Returns False when ``A`` is not positive definite."""
+    n = A.shape[0]
+    for j in range(n):
+        s = A[j, j]
+        for k in range(j):
+            s -= L[j, k] * L[j, k]
+        if s <= 0.0:
+            return False
+        d = np.sqrt(s)
+        L[j, j] = d
+        for i in range(j + 1, n):
+            s = A[i, j]
+            for k in range(j):
+                s -= L[i, k] * L[j, k]
+            L[i, j] = s / d
+        for i in range(j):
+            L[i, j] = 0.0
+    return True
+
+
+@njit(cache=True, error_model="numpy")
+def cholesky_solve(L, b, x):
+    """``x = (L L^T)^-1 b`` for a lower triangular ``L``."""
+    n = L.shape[0]
+    for i in range(n):
+        s = b[i]
+        for k in range(i):
+            s -= L[i, k] * x[k]
+        x[i] = s / L[i, i]
+    for i in range(n - 1, -1, -1):
+        s = x[i]
+        for k in range(i + 1, n):
+            s -= L[k, i] * x[k]
+        x[i] = s / L[i, i]
+
+
+@njit(cache=True, error_model="numpy")
 def solve_spd(A, b, work, x):
     """Solve ``A x = b`` for a symmetric positive definite ``A`` by Cholesky.
 
@@ -64,30 +103,9 @@ def solve_spd(A, b, work, x):
         False when ``A`` is not positive definite to working precision
         (``x`` is then undefined).
     """
-    n = A.shape[0]
-    for j in range(n):
-        s = A[j, j]
-        for k in range(j):
-            s -= work[j, k] * work[j, k]
-        if s <= 0.0:
-            return False
-        d = np.sqrt(s)
-        work[j, j] = d
-        for i in range(j + 1, n):
-            s = A[i, j]
-            for k in range(j):
-                s -= work[i, k] * work[j, k]
-            work[i, j] = s / d
-    for i in range(n):
-        s = b[i]
-        for k in range(i):
-            s -= work[i, k] * x[k]
-        x[i] = s / work[i, i]
-    for i in range(n - 1, -1, -1):
-        s = x[i]
-        for k in range(i + 1, n):
-            s -= work[k, i] * x[k]
-        x[i] = s / work[i, i]
+    if not cholesky_lower(A, work):
+        return False
+    cholesky_solve(work, b, x)
     return True
 
 

@@ -15,11 +15,10 @@ from mtbsim.model.swimmer import make_workspace, swimmer_resistance
 from mtbsim.physics.brownian import (
     BOLTZMANN,
     brownian_displacement,
-    cholesky_lower,
-    cholesky_solve,
     normal_deviates,
     rotate_quaternion,
 )
+from mtbsim.physics.linalg import cholesky_lower, cholesky_solve
 
 STREAM_THERMAL = 0
 STREAM_RFD = 1
