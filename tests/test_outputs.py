@@ -429,3 +429,30 @@ def test_simulate_accepts_a_preset_name_or_a_path(tmp_path):
     by_name = mtbsim.simulate("msr1-bulk")
     assert by_name.scenario == mtbsim.load_scenario("msr1-bulk")
     assert mtbsim.simulate_many(["msr1-bulk"], keep_series=False)[0] == by_name.metrics
+
+
+def test_sweep_never_overwrites_an_existing_csv_unasked(tmp_path, capsys):
+    """sweep --out replaced a CSV the user already had."""
+    out = tmp_path / "mine.csv"
+    out.write_text("my data\n")
+    args = ["sweep", "msr1-bulk", "fluid.viscosity", "1e-3", "--duration", "0.005",
+            "--out", str(out), "--jobs", "1", "--quiet"]
+    assert main(args) == 2
+    assert "exists; --force" in _one_error_line(capsys.readouterr().err)
+    assert out.read_text() == "my data\n"
+    assert main([*args, "--force"]) == 0
+    assert "fluid.viscosity" in out.read_text()
+
+
+def test_plot_into_a_user_folder_needs_force(tmp_path, capsys):
+    """plot --out wrote figures over files of the same name in any folder."""
+    assert main(["run", "msr1-bulk", "--duration", "0.01", "--out", str(tmp_path),
+                 "--quiet"]) == 0
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "trajectory.png").write_text("my own figure")
+    assert main(["plot", str(tmp_path / "msr1-bulk"), "--out", str(mine)]) == 2
+    assert "not empty" in _one_error_line(capsys.readouterr().err)
+    assert (mine / "trajectory.png").read_text() == "my own figure"
+    assert main(["plot", str(tmp_path / "msr1-bulk"), "--out", str(mine), "--force"]) == 0
+    assert main(["plot", str(tmp_path / "msr1-bulk")]) == 0  # its own folder: redrawn

@@ -145,6 +145,8 @@ def _parser() -> argparse.ArgumentParser:
                     help='values in TOML syntax (a quantity in quotes: \'"5 deg"\')')
     sw.add_argument("--out", default="results/sweep.csv", type=Path,
                     help="CSV file (default: results/sweep.csv)")
+    sw.add_argument("--force", action="store_true",
+                    help="replace an existing CSV file (else refused)")
     _scenario_options(sw)
     sw.add_argument("--jobs", type=_jobs, default=cores, metavar="N",
                     help=f"runs in parallel, at least 1 (default: every core, {cores})")
@@ -177,7 +179,11 @@ def _parser() -> argparse.ArgumentParser:
     plot.add_argument("--dpi", type=_positive, default=100, metavar="N",
                       help="resolution of raster figures, dots per inch (default: 100)")
     plot.add_argument("--out", type=Path, metavar="FOLDER",
-                      help="where to write the figures (default: DIR)")
+                      help="where to write the figures (default: DIR); a folder other "
+                           "than DIR must be new or empty unless --force")
+    plot.add_argument("--force", action="store_true",
+                      help="write into a non-empty --out folder (figures of the same "
+                           "name are replaced)")
     plot.add_argument("--inset", type=_window, metavar="T0,T1",
                       help="time window of the zoomed insets, s (default: 0.1 s around "
                            "the largest heading error)")
@@ -501,14 +507,17 @@ def _message(exc: BaseException) -> str:
     return str(exc)
 
 
-def _check_csv_target(path: Path) -> None:
-    """Refuse a sweep's CSV path that cannot be written, before any run."""
+def _check_csv_target(path: Path, force: bool = False) -> None:
+    """Refuse a sweep's CSV path that cannot be written, or that exists (unless
+    ``force``), before any run."""
     import tempfile
 
     from mtbsim.app.result import OutputError
 
     if path.is_dir():
         raise OutputError(f"{path}: is a folder; --out names the CSV file")
+    if path.exists() and not force:
+        raise OutputError(f"{path}: exists; --force replaces it")
     parent = path.parent
     try:
         parent.mkdir(parents=True, exist_ok=True)
@@ -534,13 +543,13 @@ def _command(args, stop) -> int:
              args.jobs, stop, name=args.name, force=args.force, allow_large=args.allow_large,
              quiet=args.quiet)
     elif args.command == "sweep":
-        _check_csv_target(args.out)
+        _check_csv_target(args.out, args.force)
         _sweep(args)
     elif args.command == "plot":
         from mtbsim.app.plots import plot_saved
 
         files = plot_saved(args.directory, args.out, fmt=args.format, dpi=args.dpi,
-                           inset=args.inset)
+                           inset=args.inset, force=args.force)
         print(f"{len(files)} figures -> {files[0].parent if files else args.directory}")
     elif args.command == "export":
         from mtbsim.app.export import export

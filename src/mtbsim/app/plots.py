@@ -321,13 +321,25 @@ def _rig_on(scenario) -> bool:
 
 
 def plot_saved(directory, out=None, fmt: str = "png", dpi: float = 100,
-               inset=None) -> list[Path]:
+               inset=None, force: bool = False) -> list[Path]:
     """Redraw every figure of a saved result folder (``mtbsim plot``) into ``out``
-    (default: the folder itself) without simulating."""
+    (default: the folder itself) without simulating.
+
+    Raises
+    ------
+    OutputError
+        When ``out`` is another folder that holds files and ``force`` is not set (its
+        files could be figures of the same name, and would be replaced).
+    """
+    from mtbsim.app.result import OutputError
     from mtbsim.app.saved import load_result
 
     result = load_result(directory)
     out = Path(directory) if out is None else Path(out)
+    if (not force and out.is_dir() and not out.samefile(directory)
+            and any(out.iterdir())):
+        raise OutputError(f"{out}: exists and is not empty; --force writes the figures "
+                          "into it (replacing files of the same name)")
     out.mkdir(parents=True, exist_ok=True)
     return save_figures(result.series(), out, scenario=result.scenario, fmt=fmt, dpi=dpi,
                         inset=inset)
