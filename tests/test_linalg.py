@@ -60,3 +60,14 @@ def test_wrap_angle_into_half_open_interval():
         assert -np.pi < w <= np.pi
         assert np.isclose(np.cos(w), np.cos(a)) and np.isclose(np.sin(w), np.sin(a))
     assert wrap_angle(0.3) == 0.3
+
+
+def test_bracket_finds_the_interval_as_searchsorted_does():
+    from mtbsim.physics.linalg import bracket
+
+    rng = np.random.default_rng(3)
+    xs = np.cumsum(rng.uniform(0.1, 2.0, 17))
+    for x in rng.uniform(xs[0], xs[-1], 200):
+        i = bracket(xs, x)
+        assert i == np.searchsorted(xs, x, side="right") - 1
+        assert xs[i] <= x < xs[i + 1]

@@ -16,7 +16,7 @@ point, as for a target: a swimmer cannot stop, it circles about the point.
 import numpy as np
 from numba import njit
 
-from mtbsim.physics.linalg import wrap_angle
+from mtbsim.physics.linalg import bracket, wrap_angle
 
 G_SEGMENT = 0
 G_PROGRESS = 1
@@ -34,13 +34,8 @@ def path_point(points, arc, s, out):
     if s >= arc[n - 1]:
         out[0], out[1] = points[n - 1, 0], points[n - 1, 1]
         return
-    lo, hi = 0, n - 1
-    while hi - lo > 1:
-        mid = (lo + hi) // 2
-        if arc[mid] <= s:
-            lo = mid
-        else:
-            hi = mid
+    lo = bracket(arc, s)
+    hi = lo + 1
     w = (s - arc[lo]) / (arc[hi] - arc[lo])
     out[0] = points[lo, 0] + w * (points[hi, 0] - points[lo, 0])
     out[1] = points[lo, 1] + w * (points[hi, 1] - points[lo, 1])

@@ -23,6 +23,8 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from mtbsim.physics.linalg import bracket
+
 REF_SINE = 0
 REF_STEP = 1
 REF_RAMP = 2
@@ -39,14 +41,8 @@ def _table_eval(params, t):
         return angles[0]
     if t >= times[n - 1]:
         return angles[n - 1]
-    lo = 0
-    hi = n - 1
-    while hi - lo > 1:
-        mid = (lo + hi) // 2
-        if times[mid] <= t:
-            lo = mid
-        else:
-            hi = mid
+    lo = bracket(times, t)
+    hi = lo + 1
     w = (t - times[lo]) / (times[hi] - times[lo])
     return angles[lo] + w * (angles[hi] - angles[lo])
 

@@ -23,6 +23,8 @@ whatever its chunking and no generator state is carried.
 import numpy as np
 from numba import njit
 
+from mtbsim.physics.linalg import apply_inverse_transpose
+
 BOLTZMANN = 1.380649e-23
 """Boltzmann constant k_B, J/K (exact in the 2019 SI)."""
 
@@ -69,18 +71,6 @@ def normal_deviates(seed, stream, counter, out):
         out[2 * p] = rad * np.cos(2.0 * np.pi * u2)
         if 2 * p + 1 < n:
             out[2 * p + 1] = rad * np.sin(2.0 * np.pi * u2)
-
-
-@njit(cache=True, error_model="numpy")
-def apply_inverse_transpose(L, b, x):
-    """``x = L^-T b`` for a lower triangular ``L``: ``x`` has covariance ``(L L^T)^-1``
-    when ``b ~ N(0, I)``."""
-    n = L.shape[0]
-    for i in range(n - 1, -1, -1):
-        s = b[i]
-        for k in range(i + 1, n):
-            s -= L[k, i] * x[k]
-        x[i] = s / L[i, i]
 
 
 @njit(cache=True, error_model="numpy")

@@ -68,6 +68,34 @@ def cholesky_lower(A, L):
 
 
 @njit(cache=True, error_model="numpy")
+def bracket(xs, x):
+    """Index ``i`` with ``xs[i] <= x < xs[i + 1]`` (bisection) in the strictly
+    increasing ``xs``, for ``xs[0] <= x < xs[-1]``: the interval of a piecewise-linear
+    interpolation."""
+    lo, hi = 0, xs.shape[0] - 1
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if xs[mid] <= x:
+            lo = mid
+        else:
+            hi = mid
+    return lo
+
+
+@njit(cache=True, error_model="numpy")
+def apply_inverse_transpose(L, b, x):
+    """``x = L^-T b`` for a lower triangular ``L`` (``x`` may be ``b``): ``x`` has
+    covariance ``(L L^T)^-1`` when ``b ~ N(0, I)``; the back substitution of
+    :func:`cholesky_solve`."""
+    n = L.shape[0]
+    for i in range(n - 1, -1, -1):
+        s = b[i]
+        for k in range(i + 1, n):
+            s -= L[k, i] * x[k]
+        x[i] = s / L[i, i]
+
+
+@njit(cache=True, error_model="numpy")
 def cholesky_solve(L, b, x):
     """``x = (L L^T)^-1 b`` for a lower triangular ``L``."""
     n = L.shape[0]
@@ -76,11 +104,7 @@ def cholesky_solve(L, b, x):
         for k in range(i):
             s -= L[i, k] * x[k]
         x[i] = s / L[i, i]
-    for i in range(n - 1, -1, -1):
-        s = x[i]
-        for k in range(i + 1, n):
-            s -= L[k, i] * x[k]
-        x[i] = s / L[i, i]
+    apply_inverse_transpose(L, x, x)
 
 
 @njit(cache=True, error_model="numpy")
