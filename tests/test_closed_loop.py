@@ -141,6 +141,10 @@ def test_metrics_converge_under_step_refinement(factor, tolerance):
     # only it touches a limit here) and the balance's rounding residual (test_energy.py)
     idle = ("motor_current_peak_A.d1", "electrical_energy_per_joint_J.d1",
             "limit_impact_loss_J", "limit_work_J", "energy_balance_error_rel")
+    # and the arm's stored energy change (1e-5 J against the 0.9 J drawn): a difference
+    # of two single samples that converges at second order but moves by 2-3 % with the
+    # step under the calibrated default (1.127, 1.151, 1.157e-5 J at dt, dt/2, dt/4)
+    idle += ("energy_stored_change_J",)
     for key, value in fine.items():
         if key not in idle:
             assert coarse[key] == pytest.approx(value, rel=tolerance), key

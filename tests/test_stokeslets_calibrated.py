@@ -1,22 +1,35 @@
-"""The calibrated fast model: its table lookup against the reference it was built from."""
+"""The calibrated fast model's lookup: frames, free space, similarity, caching, errors.
+
+Synthetic tables built from a few coarse reference solves (no shipped table needed);
+the shipped table against the reference at random poses is in test_hydro_calibrated.py.
+"""
 
 import numpy as np
 import pytest
 
 from mtbsim.physics.hydro.calibrated import (
     GAP_NODES,
+    N_ENTRIES,
     N_PSI,
-    PITCH_NODES,
     calibrated_resistance,
     fourier_coefficients,
-    heading_rotation,
-    table_node,
+    hermite_table,
+    lower_entries,
+    lowest_offset,
+    monotone_slopes,
+    node_entries,
+    scales,
+    tail_rotation,
 )
-from mtbsim.physics.hydro.head import spheroid_half_height
-from mtbsim.physics.hydro.stokeslets import swimmer_problem
+from mtbsim.physics.hydro.stokeslets import extrapolated_problem
+from mtbsim.simulate.hydro_cache import node_samples
 
 GEOMETRY = dict(a=1.5e-6, b=0.31e-6, helix_radius=0.25e-6, pitch=1.5e-6, length=6e-6,
                 filament_radius=12e-9, chirality=1.0)
+A, B = GEOMETRY["a"], GEOMETRY["b"]
+R_ENV = GEOMETRY["helix_radius"] + GEOMETRY["filament_radius"]
+TAIL_END = A + GEOMETRY["length"]
+RES = 4
 
 
 def rz(beta):
@@ -24,20 +37,52 @@ def rz(beta):
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
+def random_rotation(rng):
+    q = rng.normal(size=4)
+    q /= np.linalg.norm(q)
+    w, x, y, z = q
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+                     [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+                     [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+
+
 @pytest.fixture(scope="module")
-def node():
-    """The reference at one (gap, pitch) node, coarse."""
-    gap, pitch = 1.0 * GEOMETRY["b"], PITCH_NODES[3]
-    return gap, pitch, table_node(GEOMETRY, 1.0, 4, gap, pitch)
+def free_parts():
+    """Normalised free-space ``K_t`` and ``p_t`` from the coarse reference."""
+    S, S_p = scales(B)
+    samples = node_samples((GEOMETRY, RES, np.inf, 0.0))
+    K = samples[:, :36].reshape(-1, 6, 6).mean(axis=0) / np.outer(S, S)
+    return K, samples[:, 36:].mean(axis=0) / S_p
 
 
-def constant_table(samples):
-    """A table equal to ``samples`` at every gap and pitch (and in free space)."""
-    coeffs = fourier_coefficients(samples)
-    coeffs = np.concatenate((coeffs, np.zeros_like(coeffs)), axis=-1)  # zero slopes
-    table = np.broadcast_to(coeffs, (len(GAP_NODES) + 1, len(PITCH_NODES), *coeffs.shape))
-    return (np.ascontiguousarray(table), np.log(np.array(GAP_NODES) * GEOMETRY["b"]),
-            np.array(PITCH_NODES))
+@pytest.fixture(scope="module")
+def free(free_parts):
+    return np.concatenate((lower_entries(free_parts[0]), free_parts[1]))
+
+
+@pytest.fixture(scope="module")
+def node(free_parts):
+    """The coarse reference's stored wall excess at one (clearance, pitch) node."""
+    clearance, pitch = 1.0, 0.2
+    samples = node_samples((GEOMETRY, RES, clearance, pitch))
+    return clearance, pitch, node_entries(samples, pitch, *free_parts, B)
+
+
+def constant_table(corr, n_pitch=5):
+    """A table whose correction is ``corr`` (N_PSI, N_ENTRIES) at every node."""
+    coeffs = fourier_coefficients(corr)
+    full = np.broadcast_to(coeffs, (len(GAP_NODES), n_pitch, *coeffs.shape)).copy()
+    log_gaps = np.log(np.array(GAP_NODES))
+    pitches = np.linspace(-np.pi / 2, np.pi / 2, n_pitch)
+    return hermite_table(log_gaps, pitches, full), log_gaps, pitches
+
+
+def evaluate(table, free, log_gaps, pitches, R, height, phase):
+    K = np.empty((6, 6))
+    p = np.empty(6)
+    calibrated_resistance(table, free, log_gaps, pitches, A, B, R_ENV, TAIL_END, R, height,
+                          phase, np.zeros((12, N_ENTRIES)), K, p)
+    return K, p
 
 
 def test_fourier_coefficients_interpolate_the_samples():
@@ -53,8 +98,6 @@ def test_fourier_coefficients_interpolate_the_samples():
 
 
 def test_monotone_slopes_do_not_overshoot_and_keep_lines():
-    from mtbsim.physics.hydro.calibrated import monotone_slopes
-
     x = np.log(np.array(GAP_NODES))
     assert np.allclose(monotone_slopes(x, 3.0 * x - 1.0), 3.0)
     y = np.where(x < 0.0, 0.0, 1.0)  # a step: the interpolant stays within [0, 1]
@@ -67,81 +110,93 @@ def test_monotone_slopes_do_not_overshoot_and_keep_lines():
         assert f.min() >= -1e-12 and f.max() <= 1 + 1e-12
 
 
+def test_free_space_is_the_reference_at_every_orientation(free):
+    """Issue 16: in bulk the lookup is the reference turned with the body, exactly, at
+    any pitch, yaw, roll and phase (the old heading-frame table tumbled a pitched cell)."""
+    table, log_gaps, pitches = constant_table(np.ones((N_PSI, N_ENTRIES)))  # ignored
+    rng = np.random.default_rng(1)
+    for _ in range(4):
+        R = random_rotation(rng)
+        phase = rng.uniform(0, 2 * np.pi)
+        K, p = evaluate(table, free, log_gaps, pitches, R, np.inf, phase)
+        K_ref, p_ref = extrapolated_problem(**GEOMETRY, R=R, centre=np.zeros(3), phase=phase,
+                                            z_wall=0.0, wall=False, viscosity=1.0,
+                                            resolution=RES)
+        # the reference's own surface grid is not exactly covariant (~1e-6)
+        scale = np.sqrt(np.outer(np.diag(K_ref), np.diag(K_ref)))
+        assert np.abs((K - K_ref) / scale).max() < 1e-5
+        assert np.abs(p - p_ref).max() < 1e-5 * np.abs(p_ref).max()
+
+
+def test_bulk_body_frame_answer_does_not_depend_on_orientation(free):
+    """Rotate the whole pose in free space: the body-frame velocity stays the same."""
+    table, log_gaps, pitches = constant_table(np.zeros((N_PSI, N_ENTRIES)))
+    rng = np.random.default_rng(2)
+    phase = 0.7
+    ref = None
+    for _ in range(20):
+        R = random_rotation(rng)
+        K, p = evaluate(table, free, log_gaps, pitches, R, np.inf, phase)
+        v = np.linalg.solve(K, p)
+        body = np.concatenate((R.T @ v[:3], R.T @ v[3:]))
+        if ref is None:
+            ref = body
+        assert np.allclose(body, ref, rtol=1e-9, atol=1e-9 * np.abs(ref).max())
+
+
 @pytest.mark.parametrize(("yaw", "roll", "j"), [(0.0, 0.0, 0), (0.7, 0.4, 2), (-2.5, -1.1, 5)])
-def test_lookup_reproduces_the_reference_in_any_yaw_and_roll(node, yaw, roll, j):
+def test_lookup_reproduces_the_reference_in_any_yaw_and_roll(free, node, yaw, roll, j):
     """At a node, the lookup turned to a yaw and split between roll and phase is the
-    reference solved in that pose (checks the frames and the angle psi = phase + roll)."""
-    gap, pitch, samples = node
+    reference solved in that pose (the frames and the angle psi = phase + roll)."""
+    clearance, pitch, samples = node
     table, log_gaps, pitches = constant_table(samples)
-    R = rz(yaw) @ heading_rotation(pitch, roll)
+    R = rz(yaw) @ tail_rotation(pitch, roll)
     phase = 2 * np.pi * j / N_PSI - roll
-    height = gap + spheroid_half_height(GEOMETRY["a"], GEOMETRY["b"], R)
-    K = np.empty((6, 6))
-    prop = np.empty(6)
-    calibrated_resistance(table, log_gaps, pitches, GEOMETRY["a"], GEOMETRY["b"], R, height,
-                          phase, np.zeros((5, 42)), K, prop)
-    K_ref, p_ref, _, _ = swimmer_problem(**GEOMETRY, R=R, centre=np.array([0, 0, height]),
-                                         phase=phase, z_wall=0.0, wall=True, viscosity=1.0,
-                                         n_rings=4, segments_per_turn=8)
-    scale = np.abs(K_ref).max(axis=1)
-    assert np.allclose(K / scale[:, None], K_ref / scale[:, None], atol=2e-3)
-    assert np.allclose(prop, p_ref, atol=2e-3 * np.abs(p_ref).max())
+    height = clearance * B + lowest_offset(np.sin(pitch), np.cos(pitch), A, B, R_ENV, TAIL_END)
+    K, p = evaluate(table, free, log_gaps, pitches, R, height, phase)
+    K_ref, p_ref = extrapolated_problem(**GEOMETRY, R=R, centre=np.array([0, 0, height]),
+                                        phase=phase, z_wall=0.0, wall=True, viscosity=1.0,
+                                        resolution=RES)
+    scale = np.sqrt(np.outer(np.diag(K_ref), np.diag(K_ref)))
+    assert np.abs((K - K_ref) / scale).max() < 1e-5
+    assert np.abs(p - p_ref).max() < 1e-5 * np.abs(p_ref).max()
 
 
-def test_far_above_the_wall_the_lookup_tends_to_free_space(node):
-    _, pitch, samples = node
+def test_far_from_the_wall_the_correction_decays_to_free_space(free, node):
+    _, _, samples = node
     table, log_gaps, pitches = constant_table(samples)
-    table[-1] *= 2.0  # a distinguishable free-space layer (zero slopes stay zero)
-    R = heading_rotation(pitch, 0.0)
-    K = np.empty((6, 6))
-    prop = np.empty(6)
-    out = []
-    for h in (GAP_NODES[-1] * GEOMETRY["b"], 1e-3, np.inf):
-        calibrated_resistance(table, log_gaps, pitches, GEOMETRY["a"], GEOMETRY["b"], R, h,
-                              0.0, np.zeros((5, 42)), K, prop)
-        out.append(K[0, 0])
-    ref = samples[0, 0]
-    assert out[0] == pytest.approx(ref, rel=1e-3)
-    assert ref < out[1] < 2 * ref
-    assert out[2] == pytest.approx(2 * ref)
+    R = tail_rotation(0.3, 0.0)
+    top = GAP_NODES[-1] * B + lowest_offset(np.sin(0.3), np.cos(0.3), A, B, R_ENV, TAIL_END)
+    K_free, _ = evaluate(table, free, log_gaps, pitches, R, np.inf, 0.0)
+    K_top, _ = evaluate(table, free, log_gaps, pitches, R, top, 0.0)
+    gaps = []
+    for h in (top, 2 * top, 1e-3, 1.0):
+        K, _ = evaluate(table, free, log_gaps, pitches, R, h, 0.0)
+        gaps.append(np.abs(K - K_free).max())
+    assert gaps[0] == pytest.approx(np.abs(K_top - K_free).max())
+    assert gaps[0] > gaps[1] > gaps[2] > gaps[3]
+    assert gaps[1] == pytest.approx(gaps[0] / 2, rel=0.15)  # ~ 1/h (dL is; K to first order)
+    assert gaps[3] < 1e-5 * gaps[0]
 
 
-# ---- the calibrated model against the reference for the MSR-1 preset (needs the table:
-# built once, ~2-3 min on 2 cores, then read from the cache)
+def test_similar_cells_share_one_table(tmp_path, monkeypatch):
+    """Exact similarity: a uniformly scaled cell needs no new table, and its
+    resistance scales as mu b, mu b^2, mu b^3 (checked against the reference)."""
+    from mtbsim.simulate import hydro_cache as cache
 
-
-@pytest.mark.slow
-@pytest.mark.parametrize(("height", "pitch"), [(0.45e-6, 0.0), (0.62e-6, 0.0), (1.0e-6, 0.0),
-                                               (None, 0.0), (0.5e-6, 0.012), (0.447e-6, 0.008)])
-def test_calibrated_matches_the_reference_for_the_preset(height, pitch):
-    """Between the table's nodes too (0.447 um, 0.5 um, pitches between nodes)."""
-    from mtbsim.app.config import load_scenario
-    from mtbsim.simulate.hydro_validation import phase_averaged
-
-    sc = load_scenario("msr1-wall", **{"hydro.model": "calibrated"})
-    cal = phase_averaged(sc, height, "calibrated", 6, pitch)
-    ref = phase_averaged(sc, height, "reference", 6, pitch)
-    assert cal[0] == pytest.approx(ref[0], rel=0.05)  # speed
-    assert cal[1] == pytest.approx(ref[1], rel=0.05)  # spin
-    if height is not None:  # in bulk the averaged yaw and pitch rates vanish
-        assert cal[2] == pytest.approx(ref[2], rel=0.10)  # yaw
-        assert cal[3] == pytest.approx(ref[3], rel=0.10)  # pitch
-    # drift in height: 10 %, or 0.01 um/s (4e-4 of the speed) where it crosses zero
-    assert cal[4] == pytest.approx(ref[4], rel=0.10, abs=1e-8)
-
-
-@pytest.mark.parametrize("model", ["rft", pytest.param("calibrated", marks=pytest.mark.slow)])
-def test_circling_near_the_wall_is_clockwise_seen_from_above(model):
-    """The preset's left-handed pusher circles clockwise seen from above (yaw rate < 0)
-    near the wall, under every model; in bulk it does not circle."""
-    from mtbsim.app.config import load_scenario
-    from mtbsim.simulate.hydro_validation import phase_averaged
-
-    sc = load_scenario("msr1-wall", **{"hydro.model": model})
-    yaw_near = phase_averaged(sc, 0.62e-6, model, 6)[2]
-    yaw_bulk = phase_averaged(sc, None, model, 6)[2]
-    assert yaw_near < 0.0
-    assert abs(yaw_bulk) < 0.05 * abs(yaw_near)
+    s = 1.7
+    scaled = {k: (v if k == "chirality" else s * v) for k, v in GEOMETRY.items()}
+    assert cache.table_key(scaled, 6) == cache.table_key(GEOMETRY, 6)
+    assert cache.table_key({**GEOMETRY, "length": 5e-6}, 6) != cache.table_key(GEOMETRY, 6)
+    R = tail_rotation(0.1, 0.4)
+    centre = np.array([0.0, 0.0, 1.0e-6])
+    K1, p1 = extrapolated_problem(**GEOMETRY, R=R, centre=centre, phase=0.2, z_wall=0.0,
+                                  wall=True, viscosity=1.0, resolution=RES)
+    K2, p2 = extrapolated_problem(**scaled, R=R, centre=s * centre, phase=0.2, z_wall=0.0,
+                                  wall=True, viscosity=1.0, resolution=RES)
+    S, S_p = scales(s)
+    assert np.allclose(K2, K1 * np.outer(S, S), rtol=1e-9, atol=1e-12 * np.abs(K2).max())
+    assert np.allclose(p2, p1 * S_p, rtol=1e-9, atol=1e-12 * np.abs(p2).max())
 
 
 def test_bad_hydro_input_is_a_one_line_error_naming_the_key():
@@ -163,7 +218,7 @@ def test_a_geometry_the_table_cannot_be_built_for_exits_2(tmp_path, monkeypatch,
         raise np.linalg.LinAlgError("Singular matrix")
 
     monkeypatch.setenv("MTBSIM_CACHE_DIR", str(tmp_path / "cache"))
-    monkeypatch.setattr(cache, "_node", failing)
+    monkeypatch.setattr(cache, "node_samples", failing)
     monkeypatch.setattr(cache.os, "cpu_count", lambda: 1)
     code = main(["run", "msr1-wall", "--duration", "0.01", "--out", str(tmp_path / "out"),
                  "--set", "hydro.model=calibrated", "--set", "swimmer.tail_length=5e-6"])
@@ -183,25 +238,52 @@ def test_reference_is_not_time_stepped(tmp_path, capsys):
     assert "hydro.model: 'reference' is evaluated pose by pose" in capsys.readouterr().err
 
 
-def test_table_is_cached_by_geometry(tmp_path, monkeypatch):
+def _fake_samples(job):
+    """Isotropic resistance that grows towards the wall (its excess positive definite)."""
+    out = np.zeros((N_PSI, 42))
+    grow = 1.0 if not np.isfinite(job[2]) else 1.0 + 1.0 / (1.0 + job[2])
+    out[:, :36] = (grow * np.eye(6) * np.outer(*[scales(B)[0]] * 2)).ravel()
+    return out
+
+
+def test_table_is_cached_by_shape(tmp_path, monkeypatch):
     from mtbsim.simulate import hydro_cache as cache
 
     calls = []
 
     def fake(job):
         calls.append(job)
-        out = np.zeros((N_PSI, 42))
-        out[:, :36] = np.eye(6).ravel()
-        return out
+        return _fake_samples(job)
 
     monkeypatch.setenv("MTBSIM_CACHE_DIR", str(tmp_path))
-    monkeypatch.setattr(cache, "_node", fake)
+    monkeypatch.setattr(cache, "node_samples", fake)
     first = cache.load_or_build(GEOMETRY, 4, workers=1, progress=False)
     n = len(calls)
     again = cache.load_or_build(GEOMETRY, 4, workers=1, progress=False)
     assert len(calls) == n  # read from disk
     assert np.array_equal(first.table, again.table)
+    cache.load_or_build({k: (v if k == "chirality" else 2 * v) for k, v in GEOMETRY.items()},
+                        4, workers=1, progress=False)
+    assert len(calls) == n  # a similar cell: the same table
     other = cache.load_or_build({**GEOMETRY, "length": 5e-6}, 4, workers=1, progress=False)
-    assert len(calls) == 2 * n  # another geometry, another table
-    assert other.table.shape == first.table.shape
+    assert len(calls) == 2 * n  # another shape, another table
+    assert other.table.shape[1:] == first.table.shape[1:]
     assert len(list(tmp_path.iterdir())) == 2
+
+
+def test_a_daemonic_process_builds_in_process(tmp_path, monkeypatch):
+    """Issue 16: a Dask worker (daemonic) may not start children: build in process."""
+    from mtbsim.simulate import hydro_cache as cache
+
+    class Daemon:
+        daemon = True
+
+    monkeypatch.setattr(cache.multiprocessing, "current_process", lambda: Daemon())
+    monkeypatch.setattr(cache, "node_samples", _fake_samples)
+
+    def no_pool(*args, **kwargs):
+        raise AssertionError("a process pool inside a daemonic process")
+
+    monkeypatch.setattr(cache, "ProcessPoolExecutor", no_pool)
+    table = cache.build_table(GEOMETRY, 4, workers=2, progress=False)
+    assert np.all(np.isfinite(table.table))

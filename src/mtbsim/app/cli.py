@@ -356,6 +356,14 @@ def _run_one(scenario, target: Path, figures: bool, force: bool, quiet: bool = T
         result.write_files(folder, figures)
         result.close()
     m = result.metrics
+    outside = m.get("outside_validated_range_fraction") or 0.0
+    if outside > 0.0:
+        print(f"mtbsim: warning: {scenario.name}: {100 * outside:.3g} % of the run below "
+              f"the {scenario.hydro.model} model's validated clearance "
+              f"({m['validated_min_clearance_m'] * 1e9:.3g} nm; smallest "
+              f"{m['min_envelope_clearance_m'] * 1e9:.3g} nm): the resistance is held there "
+              "and the contact springs act (docs/validation.md)", file=sys.stderr,
+              flush=True)
     lost = f" (lost: {m['message']})" if m.get("status") == "lost" else ""
     return (f"{scenario.name}: {m['simulated_time_s']:.3g} s simulated in "
             f"{result.provenance['wall_time_s']:.3g} s -> {target}{lost}")

@@ -117,6 +117,14 @@ def render_html(result, directory: Path) -> str:
         tables.append(f"<div><h2>Step response of the heading</h2>{_rows(_flatten(step))}"
                       f"<p>settling band ±{100 * step['settling_band_fraction']:g} % of "
                       "the step; — : not settled within the run</p></div>")
+    outside = metrics.get("outside_validated_range_fraction") or 0.0
+    if outside > 0.0:
+        tables.append(f"<div class='warning'><h2>Validity</h2><p>{100 * outside:.3g} % of "
+                      f"the run lay below the {_e(sc.hydro.model)} model's validated "
+                      f"clearance ({metrics['validated_min_clearance_m'] * 1e9:.3g} nm; "
+                      f"smallest {metrics['min_envelope_clearance_m'] * 1e9:.3g} nm): there "
+                      "the resistance is held at its value at that clearance and the "
+                      "contact springs act (docs/validation.md).</p></div>")
     energy = _energy(result.metrics)
     if energy:
         tables.append(f"<div>{energy}</div>")

@@ -23,7 +23,9 @@ class Hydro(Record):
     not time-stepped)."""
     resolution: int = 6
     """Resolution of the reference (head rings ``n``, flagellum ``2n`` segments per
-    turn); 6 is within about 1 % of the converged free speed (docs/validation.md)."""
+    turn). The reference is solved at ``n`` and ``n + 2`` and extrapolated in the
+    resolution (error ``~ n^-2.5``); from 6 the near-wall yaw rate is within 3 % and
+    the free speed within 0.5 % of the converged values (docs/validation.md)."""
 
     @field_validator("resolution")
     @classmethod

@@ -19,14 +19,16 @@ from mtbsim.physics.contact import (
 )
 from mtbsim.physics.gravity import STANDARD_GRAVITY, net_weight
 from mtbsim.physics.hydro import head_resistance_lab, tail_resistance_lab
-from mtbsim.physics.hydro.calibrated import N_ENTRIES, calibrated_resistance
+from mtbsim.physics.hydro.calibrated import N_ENTRIES, N_PSI, N_QUANT, calibrated_resistance
+from mtbsim.physics.hydro.rft import tail_midpoints_lab
 from mtbsim.physics.linalg import quat_to_matrix, solve_spd
 from mtbsim.physics.magnet import magnetic_wrench
 
 RFT_MODELS = {"gray-hancock": 0, "lighthill": 1}
 HYDRO_RFT = 0
 HYDRO_CALIBRATED = 1
-_NO_TABLE = (np.zeros((2, 2, 1, 2 * N_ENTRIES)), np.zeros(2), np.zeros(2))
+_NO_TABLE = (np.zeros((2, 2, N_PSI, N_QUANT * N_ENTRIES)), np.zeros(N_ENTRIES), np.zeros(2),
+             np.zeros(2))
 
 
 class SwimmerConsts(NamedTuple):
@@ -55,8 +57,11 @@ class SwimmerConsts(NamedTuple):
     c_contact: float
     hydro_model: int
     table: np.ndarray
+    free: np.ndarray
     log_gaps: np.ndarray
     pitches: np.ndarray
+    r_env: float
+    tail_end: float
 
 
 class Workspace(NamedTuple):
@@ -80,9 +85,10 @@ class Workspace(NamedTuple):
 def make_consts(swimmer, fluid, wall, table=None) -> SwimmerConsts:
     """Pack validated records into :class:`SwimmerConsts`.
 
-    ``table``: ``(table, log_gaps, pitches)`` of the calibrated hydrodynamic model
-    (:mod:`mtbsim.simulate.hydro_cache`); None selects resistive-force theory.
+    ``table``: ``(table, free, log_gaps, pitches)`` of the calibrated hydrodynamic
+    model (:mod:`mtbsim.simulate.hydro_cache`); None selects resistive-force theory.
     """
+    hydro = _NO_TABLE if table is None else tuple(table)
     a, b = swimmer.head_semi_major, swimmer.head_semi_minor
     r_eq = b if swimmer.head_wall_radius == "semi-minor" else (a * b * b) ** (1.0 / 3.0)
     return SwimmerConsts(
@@ -97,9 +103,9 @@ def make_consts(swimmer, fluid, wall, table=None) -> SwimmerConsts:
         wall=wall.enabled, z_wall=wall.height,
         k_contact=wall.contact_stiffness, c_contact=wall.contact_damping,
         hydro_model=HYDRO_RFT if table is None else HYDRO_CALIBRATED,
-        table=(_NO_TABLE if table is None else table)[0],
-        log_gaps=(_NO_TABLE if table is None else table)[1],
-        pitches=(_NO_TABLE if table is None else table)[2],
+        table=hydro[0], free=hydro[1], log_gaps=hydro[2], pitches=hydro[3],
+        r_env=swimmer.helix_radius + swimmer.filament_radius,
+        tail_end=a + swimmer.tail_length,
     )
 
 
@@ -110,7 +116,7 @@ def make_workspace(P: SwimmerConsts) -> Workspace:
         R=np.zeros((3, 3)), K=np.zeros((6, 6)), Kt=np.zeros((6, 6)), chol=np.zeros((6, 6)),
         F=np.zeros(6), prop=np.zeros(6), points=np.zeros((n, 3)), low=np.zeros(3),
         Fm=np.zeros(3), Tm=np.zeros(3), m=np.zeros(3), active=np.zeros(n + 1, np.bool_),
-        hydro=np.zeros((5, N_ENTRIES)),
+        hydro=np.zeros((12, N_ENTRIES)),
     )
 
 
@@ -130,19 +136,23 @@ def swimmer_resistance(r, q, phase, P, W):
     R = W.R
     quat_to_matrix(q, R)
     height = r[2] - P.z_wall
-    # the RFT tail also gives the segment positions used by the contact springs
-    tail_resistance_lab(r, R, phase, P.helix_radius, P.pitch, P.tail_length,
-                        P.filament_radius, P.a, P.chirality, P.tail_rate, P.n_segments,
-                        P.mu, P.wall, P.z_wall, P.rft_model, W.Kt, W.prop, W.points)
     if P.hydro_model == HYDRO_CALIBRATED:
-        calibrated_resistance(P.table, P.log_gaps, P.pitches, P.a, P.b, R,
-                              height if P.wall else np.inf, phase, W.hydro, W.K, W.prop)
+        # the segment positions for the contact springs
+        tail_midpoints_lab(r, R, phase, P.helix_radius, P.pitch, P.tail_length, P.a,
+                           P.chirality, P.n_segments, W.points)
+        calibrated_resistance(P.table, P.free, P.log_gaps, P.pitches, P.a, P.b, P.r_env,
+                              P.tail_end, R, height if P.wall else np.inf, phase, W.hydro,
+                              W.K, W.prop)
         scale = P.mu * P.tail_rate  # the table is per unit viscosity and tail rate
         for i in range(6):
             W.prop[i] *= scale
             for j in range(6):
                 W.K[i, j] *= P.mu
     else:
+        # the RFT tail also gives the segment positions used by the contact springs
+        tail_resistance_lab(r, R, phase, P.helix_radius, P.pitch, P.tail_length,
+                            P.filament_radius, P.a, P.chirality, P.tail_rate, P.n_segments,
+                            P.mu, P.wall, P.z_wall, P.rft_model, W.Kt, W.prop, W.points)
         head_resistance_lab(P.a, P.b, P.r_eq, P.mu, R, height, P.wall, W.K)
         for i in range(6):
             for j in range(6):
@@ -218,6 +228,26 @@ def swimmer_velocity(r, q, phase, B, G, P, W, h_implicit, v):
         if grows:
             solve_spd(W.K, W.F, W.chol, v)
     return n_contact
+
+
+@njit(cache=True, error_model="numpy")
+def body_gap(r, q, phase, P, W):
+    """Smallest distance, m, from the body's surface to the wall (negative: inside).
+
+    The head's lowest point (:func:`~mtbsim.physics.contact.ellipsoid_lowest_point`)
+    and the flagellum's segment midpoints less its radius, the contact springs'
+    samples. Leaves ``W.R``, ``W.low`` and ``W.points`` set.
+    """
+    quat_to_matrix(q, W.R)
+    ellipsoid_lowest_point(r, W.R, P.a, P.b, W.low)
+    tail_midpoints_lab(r, W.R, phase, P.helix_radius, P.pitch, P.tail_length, P.a,
+                       P.chirality, P.n_segments, W.points)
+    g = W.low[2] - P.z_wall
+    for s in range(P.n_segments):
+        d = W.points[s, 2] - P.filament_radius - P.z_wall
+        if d < g:
+            g = d
+    return g
 
 
 @njit(cache=True, error_model="numpy", inline="always")

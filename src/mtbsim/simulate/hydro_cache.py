@@ -12,8 +12,10 @@ reader never sees half a table; a file that cannot be read is rebuilt.
 
 import hashlib
 import json
+import multiprocessing
 import os
 import sys
+import time
 from concurrent.futures import ProcessPoolExecutor
 from importlib import resources
 from pathlib import Path
@@ -24,14 +26,22 @@ import numpy as np
 from mtbsim.physics.hydro.calibrated import (
     GAP_NODES,
     N_PSI,
-    PITCH_NODES,
     fourier_coefficients,
-    free_space_layer,
-    monotone_slopes,
-    table_node,
+    hermite_table,
+    lower_entries,
+    lowest_offset,
+    node_entries,
+    pitch_nodes,
+    scales,
+    tail_frame_samples,
+    tail_rotation,
 )
+from mtbsim.physics.hydro.stokeslets import extrapolated_problem
 
-FORMAT_VERSION = 3
+FORMAT_VERSION = 5
+SECONDS_PER_NODE = 0.8
+"""Measured cost of one extrapolated reference node near the wall on one core of the
+2-core development machine (resolutions 6 and 8), for the announced build time."""
 
 
 class HydroTableError(ValueError):
@@ -39,9 +49,10 @@ class HydroTableError(ValueError):
 
 
 class HydroTable(NamedTuple):
-    """Fourier coefficients of the table and its nodes (SI, unit viscosity)."""
+    """The wall correction's table, the free-space values and the nodes (normalised)."""
 
     table: np.ndarray
+    free: np.ndarray
     log_gaps: np.ndarray
     pitches: np.ndarray
 
@@ -54,6 +65,12 @@ def geometry_of(swimmer) -> dict:
             "chirality": float(swimmer.chirality)}
 
 
+def shape_of(geometry: dict) -> dict:
+    """The geometry in units of ``b`` (``b`` = 1): what the normalised table depends on."""
+    b = geometry["b"]
+    return {k: (v if k == "chirality" else v / b) for k, v in geometry.items()}
+
+
 def cache_dir() -> Path:
     """The folder of the cached tables."""
     override = os.environ.get("MTBSIM_CACHE_DIR")
@@ -64,23 +81,100 @@ def cache_dir() -> Path:
 
 
 def table_key(geometry: dict, resolution: int) -> str:
-    """Hash of everything the table depends on."""
-    blob = json.dumps({"geometry": {k: float(f"{v:.12g}") for k, v in geometry.items()},
-                       "resolution": resolution, "gaps": GAP_NODES, "pitches": PITCH_NODES,
-                       "n_psi": N_PSI, "version": FORMAT_VERSION}, sort_keys=True)
+    """Hash of everything the table depends on: the shape (similar cells share one),
+    the resolution, the nodes and a format version."""
+    blob = json.dumps({"shape": {k: float(f"{v:.10g}") for k, v in shape_of(geometry).items()},
+                       "resolution": resolution, "gaps": GAP_NODES, "n_psi": N_PSI,
+                       "version": FORMAT_VERSION}, sort_keys=True)
     return hashlib.sha256(blob.encode()).hexdigest()[:20]
 
 
-def _node(job):
-    geometry, resolution, gap, pitch = job
-    return table_node(geometry, 1.0, resolution, gap, pitch)
+def _envelope(geometry):
+    return (geometry["a"], geometry["b"], geometry["helix_radius"] + geometry["filament_radius"],
+            geometry["a"] + geometry["length"])
 
 
-def _progress(done: int, total: int) -> None:
+def table_pitches(geometry: dict) -> np.ndarray:
+    """The pitch nodes of the geometry's table (:func:`pitch_nodes`)."""
+    return pitch_nodes(*_envelope(geometry))
+
+
+def table_jobs(geometry: dict, resolution: int) -> list:
+    """The reference solves of one table, one job per (clearance, pitch) row and one
+    for free space: ``(geometry, resolution, clearance / b, pitch)``; independent, so
+    they can run on any worker (:func:`node_samples`)."""
+    jobs = [(geometry, resolution, g, float(p)) for g in GAP_NODES
+            for p in table_pitches(geometry)]
+    jobs.append((geometry, resolution, np.inf, 0.0))
+    return jobs
+
+
+def node_samples(job) -> np.ndarray:
+    """Tail-frame ``K`` and ``p`` (unit viscosity, SI) at the ``N_PSI`` angles of one
+    job: (N_PSI, 42), the 36 entries of ``K`` row-major then ``p``."""
+    geometry, resolution, clearance, pitch = job
+    a, b, r_env, tail_end = _envelope(geometry)
+    wall = bool(np.isfinite(clearance))
+    height = 0.0
+    if wall:
+        height = clearance * b + lowest_offset(np.sin(pitch), np.cos(pitch), a, b, r_env,
+                                               tail_end)
+    out = np.empty((N_PSI, 42))
+    for j in range(N_PSI):
+        psi = 2.0 * np.pi * j / N_PSI
+        R = tail_rotation(pitch, psi)
+        K, prop = extrapolated_problem(**geometry, R=R, centre=np.array([0.0, 0.0, height]),
+                                       phase=0.0, z_wall=0.0, wall=wall, viscosity=1.0,
+                                       resolution=resolution)
+        Kt, pt = tail_frame_samples(K, prop, pitch, psi)
+        out[j, :36] = (0.5 * (Kt + Kt.T)).ravel()
+        out[j, 36:] = pt
+    return out
+
+
+def assemble_table(geometry: dict, results: list) -> HydroTable:
+    """The table from :func:`node_samples` of every job of :func:`table_jobs`.
+
+    Raises
+    ------
+    HydroTableError
+        When a node is not finite, or its resistance, or the wall's excess over free
+        space, is not positive definite.
+    """
+    b = geometry["b"]
+    pitches = table_pitches(geometry)
+    S, S_p = scales(b)
+    jobs = table_jobs(geometry, 6)
+    samples = np.array(results)  # (n_jobs, N_PSI, 42)
+    K = samples[..., :36].reshape(*samples.shape[:2], 6, 6) / np.outer(S, S)
+    if not np.all(np.isfinite(samples)) or np.any(np.linalg.eigvalsh(K) <= 0.0):
+        raise HydroTableError("hydro.model: cannot build the calibration table for this "
+                              "geometry: the reference resistance is not positive definite "
+                              "(does the flagellum cut through the head?)")
+    free_K = K[-1].mean(axis=0)
+    free_p = (samples[-1, :, 36:] / S_p).mean(axis=0)
+    try:
+        corr = np.array([node_entries(r, job[3], free_K, free_p, b)
+                         for job, r in zip(jobs[:-1], samples[:-1], strict=True)])
+    except np.linalg.LinAlgError:
+        raise HydroTableError("hydro.model: cannot build the calibration table for this "
+                              "geometry: the wall's excess resistance is not positive "
+                              "definite at a node (the reference is not resolved there)"
+                              ) from None
+    free = np.concatenate((lower_entries(free_K), free_p))
+    corr = corr.reshape(len(GAP_NODES), len(pitches), N_PSI, -1)
+    coeffs = np.moveaxis(fourier_coefficients(np.moveaxis(corr, 2, 0)), 0, 2)
+    log_gaps = np.log(np.array(GAP_NODES))
+    return HydroTable(hermite_table(log_gaps, pitches, coeffs), free, log_gaps, pitches)
+
+
+def _progress(done: int, total: int, started: float) -> None:
     width = 30
     filled = width * done // total
+    elapsed = time.monotonic() - started
+    eta = elapsed / done * (total - done) if done else float("nan")
     sys.stderr.write(f"\rmtbsim: building the hydrodynamic table [{'#' * filled}"
-                     f"{'.' * (width - filled)}] {done}/{total}")
+                     f"{'.' * (width - filled)}] {done}/{total}, {eta:.0f} s left ")
     if done == total:
         sys.stderr.write("\n")
     sys.stderr.flush()
@@ -88,64 +182,52 @@ def _progress(done: int, total: int) -> None:
 
 def build_table(geometry: dict, resolution: int, workers: int = 2,
                 progress: bool = True) -> HydroTable:
-    """Compute the table from the reference (minutes; ``workers`` processes).
+    """Compute the table from the reference (minutes; ``workers`` processes, one inside
+    a daemonic process such as a Dask worker, which may not start children).
 
     Raises
     ------
     HydroTableError
         When a node fails (singular system, non-finite or non-positive resistance).
     """
-    b = geometry["b"]
-    jobs = [(geometry, resolution, g * b, p) for g in GAP_NODES for p in PITCH_NODES]
-    jobs.append((geometry, resolution, np.inf, 0.0))
+    jobs = table_jobs(geometry, resolution)
+    if multiprocessing.current_process().daemon:
+        workers = 1
+    if progress:
+        minutes = len(jobs) * N_PSI * SECONDS_PER_NODE / max(workers, 1) / 60.0
+        sys.stderr.write(f"mtbsim: a new cell shape: building its hydrodynamic table once "
+                         f"for this machine ({len(jobs) * N_PSI} reference solves, about "
+                         f"{minutes:.0f} min on {workers} process(es))\n")
     results = [None] * len(jobs)
+    started = time.monotonic()
     try:
         if workers > 1:
             with ProcessPoolExecutor(max_workers=workers) as pool:
-                mapped = pool.map(_node, jobs)
-                for i, res in enumerate(mapped):
+                for i, res in enumerate(pool.map(node_samples, jobs)):
                     results[i] = res
                     if progress:
-                        _progress(i + 1, len(jobs))
+                        _progress(i + 1, len(jobs), started)
         else:
             for i, job in enumerate(jobs):
-                results[i] = _node(job)
+                results[i] = node_samples(job)
                 if progress:
-                    _progress(i + 1, len(jobs))
+                    _progress(i + 1, len(jobs), started)
     except (np.linalg.LinAlgError, ValueError, FloatingPointError) as exc:
         raise HydroTableError(f"hydro.model: cannot build the calibration table for "
                               f"this geometry: {exc}") from None
-    samples = np.empty((len(GAP_NODES) + 1, len(PITCH_NODES), N_PSI, 42))
-    for k, res in enumerate(results[:-1]):
-        samples[k // len(PITCH_NODES), k % len(PITCH_NODES)] = res
-    samples[-1] = free_space_layer(results[-1])
-    # the reference is symmetric up to its discretisation error: keep the symmetric part
-    K = samples[..., :36].reshape(*samples.shape[:3], 6, 6)
-    K = 0.5 * (K + np.swapaxes(K, -1, -2))
-    samples[..., :36] = K.reshape(*samples.shape[:3], 36)
-    if not np.all(np.isfinite(samples)) or np.any(np.linalg.eigvalsh(K) <= 0.0):
-        raise HydroTableError("hydro.model: cannot build the calibration table for this "
-                              "geometry: the reference resistance is not positive definite "
-                              "(does the flagellum cut through the head?)")
-    coeffs = np.moveaxis(fourier_coefficients(np.moveaxis(samples, 2, 0)), 0, 2)
-    log_gaps = np.log(np.array(GAP_NODES) * b)
-    slopes = np.zeros_like(coeffs)
-    slopes[:-1] = monotone_slopes(log_gaps, coeffs[:-1])
-    table = np.concatenate((coeffs, slopes), axis=-1)
-    return HydroTable(np.ascontiguousarray(table), log_gaps, np.array(PITCH_NODES))
+    return assemble_table(geometry, results)
 
 
 def _read(path) -> HydroTable | None:
     try:
         with np.load(path) as data:
-            return HydroTable(data["table"], data["log_gaps"], data["pitches"])
+            return HydroTable(data["table"], data["free"], data["log_gaps"], data["pitches"])
     except (OSError, KeyError, ValueError):
         return None  # unreadable: rebuilt
 
 
-def load_or_build(geometry: dict, resolution: int, workers: int = 2,
-                  progress: bool = True) -> HydroTable:
-    """The table for ``geometry``: shipped, cached, or built and stored on first use."""
+def find_table(geometry: dict, resolution: int) -> HydroTable | None:
+    """The shipped or cached table of this shape, or None when it must be built."""
     name = f"{table_key(geometry, resolution)}.npz"
     shipped = resources.files("mtbsim") / "hydro_tables" / name
     if shipped.is_file():
@@ -155,18 +237,45 @@ def load_or_build(geometry: dict, resolution: int, workers: int = 2,
             return table
     path = cache_dir() / name
     if path.is_file():
-        table = _read(path)
-        if table is not None:
-            return table
-    table = build_table(geometry, resolution, workers, progress)
+        return _read(path)
+    return None
+
+
+def store_table(geometry: dict, resolution: int, table: HydroTable) -> None:
+    """Write ``table`` to the cache (a temporary file renamed into place)."""
+    path = cache_dir() / f"{table_key(geometry, resolution)}.npz"
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         tmp = path.with_suffix(f".tmp{os.getpid()}.npz")
-        np.savez(tmp, table=table.table, log_gaps=table.log_gaps, pitches=table.pitches)
+        np.savez(tmp, table=table.table, free=table.free, log_gaps=table.log_gaps,
+                 pitches=table.pitches)
         os.replace(tmp, path)
     except OSError:
         pass  # a read-only cache: the table is used without being stored
+
+
+def load_or_build(geometry: dict, resolution: int, workers: int = 2,
+                  progress: bool = True) -> HydroTable:
+    """The table for ``geometry``: shipped, cached, or built and stored on first use."""
+    table = find_table(geometry, resolution)
+    if table is None:
+        table = build_table(geometry, resolution, workers, progress)
+        store_table(geometry, resolution, table)
     return table
+
+
+def missing_tables(scenarios) -> list[tuple[dict, int]]:
+    """The distinct ``(geometry, resolution)`` of ``scenarios`` whose calibrated table is
+    neither shipped nor cached (one per shape: similar cells share a table)."""
+    out = {}
+    for sc in scenarios:
+        if sc.hydro.model != "calibrated":
+            continue
+        geometry = geometry_of(sc.swimmer)
+        key = table_key(geometry, sc.hydro.resolution)
+        if key not in out and find_table(geometry, sc.hydro.resolution) is None:
+            out[key] = (geometry, sc.hydro.resolution)
+    return list(out.values())
 
 
 class ReferenceNotStepped(HydroTableError):

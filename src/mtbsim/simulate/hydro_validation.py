@@ -13,7 +13,7 @@ import numpy as np
 
 from mtbsim.model.swimmer import make_consts, make_workspace, swimmer_velocity
 from mtbsim.physics.gravity import STANDARD_GRAVITY, net_weight
-from mtbsim.physics.hydro.stokeslets import swimmer_problem
+from mtbsim.physics.hydro.stokeslets import extrapolated_problem
 from mtbsim.physics.linalg import quat_to_matrix
 from mtbsim.simulate.hydro_cache import geometry_of, load_or_build
 from mtbsim.simulate.orientation import quaternion_from_ypr
@@ -22,17 +22,19 @@ from mtbsim.simulate.orientation import quaternion_from_ypr
 def reference_velocity(scenario, position, quaternion, phase, resolution=None):
     """``[U; Omega]`` (lab, m/s and rad/s) of the force-free swimmer from the reference.
 
-    No field and no contact; the net weight is included. ``resolution`` defaults to
+    The reference extrapolated in its resolution (``n`` and ``n + 2``,
+    :func:`~mtbsim.physics.hydro.stokeslets.extrapolated_problem`). No field and no
+    contact; the net weight is included. ``resolution`` defaults to
     ``scenario.hydro.resolution``.
     """
     sw, wall = scenario.swimmer, scenario.wall
     n = scenario.hydro.resolution if resolution is None else resolution
     R = np.empty((3, 3))
     quat_to_matrix(np.asarray(quaternion, float), R)
-    K, prop, _, _ = swimmer_problem(
+    K, prop = extrapolated_problem(
         **geometry_of(sw), R=R, centre=np.asarray(position, float), phase=phase,
         z_wall=wall.height, wall=wall.enabled, viscosity=scenario.fluid.viscosity,
-        n_rings=n, segments_per_turn=2 * n)
+        resolution=n)
     F = float(sw.rotation_sense) * sw.tail_rate * prop
     volume = 4.0 / 3.0 * np.pi * sw.head_semi_major * sw.head_semi_minor**2
     F[2] += net_weight(volume, sw.density, scenario.fluid.density, STANDARD_GRAVITY)

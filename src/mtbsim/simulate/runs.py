@@ -14,6 +14,7 @@ from mtbsim.model.field import make_field_spec
 from mtbsim.model.scenario import Scenario
 from mtbsim.model.swimmer import make_consts, make_workspace
 from mtbsim.simulate import closed_loop, closed_loop_sim, swimmer_run
+from mtbsim.simulate.envelope import EnvelopeTracker
 from mtbsim.simulate.hydro_cache import HydroTableError, hydro_table_for
 from mtbsim.simulate.orientation import quaternion_from_ypr
 from mtbsim.simulate.rig import rig_metrics
@@ -219,6 +220,7 @@ class Run:
             summary = _SwimmerMetrics()
             self._summary = summary
             self._metrics = summary.result
+        self._envelope = EnvelopeTracker(scenario)
         self._done = False
 
     def _controlled_by(self, controller) -> None:
@@ -270,6 +272,7 @@ class Run:
                     f"the swimmer's state became non-finite at t = {t_bad:.6g} s: reduce "
                     f"simulation.dt (now {self.scenario.simulation.dt:g} s) or check the "
                     "parameters")
+            self._envelope.update(chunk)
             if self.scenario.mode == "swimmer":
                 self._summary.update(chunk)
             elif self._done:
@@ -288,4 +291,4 @@ class Run:
         """Scalar summaries (SI units in the key names); after ``chunks`` is exhausted."""
         if not self._done:
             raise RuntimeError("metrics are available once the run is complete")
-        return self._metrics()
+        return {**self._metrics(), **self._envelope.metrics()}

@@ -11,7 +11,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from mtbsim.model.swimmer import make_workspace, swimmer_resistance
+from mtbsim.model.swimmer import body_gap, make_workspace, swimmer_resistance
 from mtbsim.physics.brownian import (
     BOLTZMANN,
     brownian_displacement,
@@ -86,6 +86,12 @@ def thermal_kick(y, dt, step, phase, P, N, NW, have_L0):
     ``dX = sqrt(2 kT dt) L^-T xi + dt kT (M(X + delta D w) - M(X)) D^-1 w / delta``,
     ``xi, w ~ N(0, I_6)``, ``D = diag(l, l, l, 1, 1, 1)``; the rotation part turns
     the quaternion by the lab-frame rotation vector.
+
+    The wall reflects: a state that ends the increment with the body's lowest point
+    (:func:`~mtbsim.model.swimmer.body_gap`) a depth ``g`` inside the wall is mirrored
+    to ``g`` above it, the reflecting boundary of Brownian dynamics at a hard wall.
+    Without it a kick of the order of ``sqrt(2 D dt)`` lands tens of nanometres inside
+    the wall, beyond what the penalty springs push back within a step.
     """
     W = NW.W
     xi, w, b, m0, m1, dx = (NW.vec[0], NW.vec[1], NW.vec[2], NW.vec[3], NW.vec[4],
@@ -115,3 +121,7 @@ def thermal_kick(y, dt, step, phase, P, N, NW, have_L0):
     for i in range(3):
         y[i] += dx[i]
     rotate_quaternion(y[3:7], dx[3:6])
+    if P.wall:
+        g = body_gap(y[0:3], y[3:7], phase + P.tail_rate * dt, P, W)
+        if g < 0.0:
+            y[2] -= 2.0 * g

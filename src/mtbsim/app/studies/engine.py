@@ -113,6 +113,35 @@ class KernelWarmup(WorkerPlugin):
         """Nothing to release."""
 
 
+def build_tables(client, scenarios, progress: bool = True) -> int:
+    """Build the hydrodynamic tables of the study's new cell shapes before any run,
+    their reference solves spread as Dask tasks over the workers (issue 16), and store
+    them in the cache the workers read (a cluster on several machines needs a shared
+    ``MTBSIM_CACHE_DIR``). Returns the number of tables built."""
+    from mtbsim.simulate.hydro_cache import (
+        N_PSI,
+        SECONDS_PER_NODE,
+        assemble_table,
+        missing_tables,
+        node_samples,
+        store_table,
+        table_jobs,
+    )
+
+    missing = missing_tables(scenarios)
+    for geometry, resolution in missing:
+        jobs = table_jobs(geometry, resolution)
+        n_workers = max(1, len(client.scheduler_info().get("workers", {})))
+        minutes = len(jobs) * N_PSI * SECONDS_PER_NODE / n_workers / 60.0
+        if progress:
+            print(f"mtbsim: a new cell shape: building its hydrodynamic table on the "
+                  f"workers ({len(jobs) * N_PSI} reference solves, about {minutes:.0f} "
+                  f"min on {n_workers} workers)", file=sys.stderr, flush=True)
+        futures = client.map(node_samples, jobs, pure=False)
+        store_table(geometry, resolution, assemble_table(geometry, client.gather(futures)))
+    return len(missing)
+
+
 def _select(flat: dict, metrics: tuple) -> dict:
     flat = {k: v for k, v in flat.items() if k not in BOOK_COLUMNS}
     if not metrics:
@@ -248,6 +277,7 @@ def execute(tasks: list[Task], store: RunStore, study: Study, *, evaluate=None,
         from dask.distributed import as_completed
 
         if evaluate is None:
+            build_tables(c, [t.scenario for t in pending], progress)
             c.register_plugin(KernelWarmup([t.scenario for t in pending]),
                               name=KernelWarmup.name)
         bar = _progress(len(pending), progress, study.name)

@@ -1,56 +1,96 @@
 """The fast hydrodynamic model calibrated on the regularized-Stokeslet reference.
 
 The whole swimmer's resistance ``K`` (6x6, about the head centre) and the propulsive
-wrench per unit tail rate ``p`` (6) are functions of the pose relative to the wall only
-through three numbers: the head's gap ``delta = h - z_half`` (:func:`.head.spheroid_half_height`),
-the pitch ``theta`` of the body axis and the angle ``psi = phi + rho`` of the
-flagellum about the body axis (tail phase plus body roll; the head is axisymmetric and
-the wall is invariant under yaw and horizontal shifts). In the heading frame
-(the lab turned by the yaw ``beta`` about z) the reference gives, once per geometry,
-``K'(delta, theta, psi)`` and ``p'(delta, theta, psi)`` on a grid
-(:func:`table_node`; the head's wall resistance in all six directions with its
-translation-rotation coupling, the flagellum's near-wall resistance including the
-wall-normal direction, and their interaction, all from one rigid-body solve). At run
-time (:func:`calibrated_resistance`):
+wrench per unit tail rate ``p`` (6), in two parts:
+
+* **free space, exact**: in the *tail frame* (the body frame turned by the tail phase
+  about the body axis, ``R_t = R Rx(phi)``) the flagellum is fixed and the head is
+  axisymmetric, so the free-space ``K_t`` and ``p_t`` are constants (one reference
+  solve), turned with the actual orientation: ``T K_t T^T``, ``T p_t``,
+  ``T = blkdiag(R_t, R_t)``, exact at every orientation by construction;
+* **the wall's excess**, ``dK = K - K_free``, which is positive definite (the
+  minimum-dissipation theorem of Stokes flow: a no-slip wall only adds dissipation;
+  seen at every node of the tables), and ``dp``; both vanish far from the wall. The
+  wall is invariant under yaw and horizontal shifts, so they depend on the pose
+  through three numbers: the clearance ``d`` of the body's lowest point
+  (:func:`body_clearance`: the head spheroid or the envelope cylinder of the
+  flagellum, whichever is lower), the pitch ``theta`` of the body axis over the whole
+  range ``[-pi/2, pi/2]`` (nose into the wall to tail into the wall), and the angle
+  ``psi`` in ``R_t = Rz(beta) Ry(-theta) Rx(psi)``. They are tabulated in the tail
+  frame too: there the head's near-wall resistance, fixed to the wall, turns with
+  ``psi`` as a rank-2 tensor (harmonics up to ``2 psi``, which the ``N_PSI = 6``
+  samples represent exactly), and the flagellum is fixed. (Tried and measured at the
+  random poses of docs/validation.md: the Cholesky factor of ``K`` or of ``dK``
+  interpolated in the tail or the heading frame has higher harmonics in ``psi`` and
+  misses the near-contact poses by 10-24 %.) Where the interpolated ``dK`` strays
+  below positive semidefinite it is projected back (its negative eigenvalues set to
+  zero), so ``K = K_free + dK`` is symmetric positive definite at every pose.
+
+At run time (:func:`calibrated_resistance`), with lengths in units of the head's
+semi-minor axis ``b`` and unit viscosity (``K = S K_hat S``, :func:`scales`):
 
 * ``psi``: trigonometric interpolation of the ``N_PSI`` equally spaced samples (their
   discrete Fourier coefficients are stored);
-* ``delta``: monotone cubic Hermite interpolation (Fritsch & Butland slopes, stored) in
-  ``ln delta`` between the nodes ``GAP_NODES * b`` (the yaw and pitch rates curve
-  between them, and a pitched cell's values change steeply where its flagellum reaches
-  the wall: no overshoot);
-  below the first node the value there (the contact springs act at contact); above the
-  last node linear in ``1/h`` to the free-space value at ``1/h = 0`` (wall effects decay
-  like ``1/h``);
-* ``theta``: monotone cubic Hermite between the nodes ``PITCH_NODES`` (slopes from the
-  four nearest, as for the gap), held beyond them;
-* rotated to the lab: ``K = T K' T^T``, ``p = T p'``, ``T = blkdiag(Rz(beta), Rz(beta))``.
+* ``(ln d, theta)``: bicubic Hermite interpolation, stored with monotone (Fritsch &
+  Butland) slopes in ``ln d`` (no overshoot where the resistance grows steeply towards
+  the wall), second-order (parabolic) slopes in ``theta`` and their cross slopes;
+  below the first clearance node the value there (the contact springs act at
+  contact); above the last node ``dK`` and ``dp`` decay like ``1/h`` (``h`` the height
+  of the head centre) to zero;
+* ``K = T (K_t + dK_t) T^T``, ``p = T (p_t + dp_t)``.
 
-Nodes where the flagellum would reach below the wall (a pitched cell low down) are
-computed with the centreline nodes held
-:data:`~mtbsim.physics.hydro.stokeslets.TAIL_CLEARANCE` filament radii above it.
+A uniform change of size or of viscosity needs no new table (Stokes flow is linear
+and has no length scale: ``K_tt ~ mu b``, ``K_tr ~ mu b^2``, ``K_rr ~ mu b^3``; the
+propulsive force per rad/s ``~ mu b^2``, its torque ``~ mu b^3``).
 """
 
 import numpy as np
 from numba import njit
 
-from mtbsim.physics.hydro.head import spheroid_half_height
-from mtbsim.physics.hydro.stokeslets import swimmer_problem
-
-GAP_NODES = (0.2, 0.35, 0.6, 1.0, 1.6, 2.6, 4.5, 8.0, 16.0)
-"""Head gaps of the table, in units of the semi-minor axis ``b``."""
-PITCH_NODES = (-0.2, -0.08, -0.04, -0.02, -0.008, 0.0, 0.008, 0.02, 0.04, 0.08, 0.2)
-"""Pitches of the table, rad (nose up positive). Dense near zero: a cell lying almost
-flat near the wall turns its yaw rate over with a pitch of less than 0.01 rad (the
-flagellum's far end comes within a micrometre of the wall, docs/validation.md)."""
 N_PSI = 6
-"""Samples of the flagellum angle ``psi`` over one turn."""
-N_ENTRIES = 42
-"""Stored numbers per node: the 36 entries of ``K'`` (row-major), then the 6 of ``p'``."""
+"""Samples of the tail frame's angle ``psi`` over one turn."""
+N_L = 21
+"""Entries of the lower triangle of a symmetric 6x6 matrix (row-major)."""
+N_ENTRIES = N_L + 6
+"""Numbers per sample: ``dK_t``'s lower triangle, then ``dp_t``; and in the
+free-space record, ``K_t``'s lower triangle, then ``p_t`` (normalised)."""
+N_QUANT = 4
+"""Stored per node and Fourier coefficient: value, slope in ``ln d``, slope in
+``theta``, cross slope."""
+GAP_NODES = (0.12, 0.2, 0.32, 0.5, 0.8, 1.25, 2.0, 3.2, 5.0, 8.0, 16.0)
+"""Clearances of the table, in units of ``b``: geometric, finer than the cell's own
+scale near the wall where the lubrication grows."""
+BASE_PITCHES = (-1.5707963267948966, -1.25, -1.0, -0.8, -0.6, -0.47, -0.35, -0.27, -0.2,
+                -0.1, -0.05, -0.02, 0.0, 0.02, 0.05, 0.1, 0.2, 0.27, 0.35, 0.47, 0.6, 0.8,
+                1.0, 1.25, 1.5707963267948966)
+"""Pitches of the table, rad, from nose into the wall to tail into the wall; the pitches
+where the lowest point passes from the head to the flagellum are added per geometry
+(:func:`pitch_nodes`), since the values have a kink there."""
 
 
-def heading_rotation(pitch, psi):
-    """Body -> heading-frame rotation ``Ry(-pitch) Rx(psi)`` (nose up for pitch > 0)."""
+@njit(cache=True)
+def lowest_offset(st, ct, a, b, r_env, tail_end):
+    """Depth, m, of the body's lowest point below the head centre at pitch ``asin st``.
+
+    The larger of the head's half-height ``sqrt(a^2 st^2 + b^2 ct^2)`` and the depth of
+    the flagellum's envelope, a cylinder of radius ``r_env`` about the body axis from
+    ``x = -a`` to ``x = -tail_end`` (``tail_end = a + L``): ``r_env ct + max(a st,
+    tail_end st)``.
+    """
+    head = np.sqrt(a * a * st * st + b * b * ct * ct)
+    tail = r_env * ct + max(a * st, tail_end * st)
+    return max(head, tail)
+
+
+@njit(cache=True)
+def body_clearance(height, st, ct, a, b, r_env, tail_end):
+    """Clearance, m, of the body's lowest point above the wall (:func:`lowest_offset`);
+    ``height`` is the head centre's height above the wall."""
+    return height - lowest_offset(st, ct, a, b, r_env, tail_end)
+
+
+def tail_rotation(pitch, psi):
+    """Tail frame -> heading frame rotation ``Ry(-pitch) Rx(psi)`` (nose up for pitch > 0)."""
     c, s = np.cos(pitch), np.sin(pitch)
     ry = np.array([[c, 0.0, -s], [0.0, 1.0, 0.0], [s, 0.0, c]])
     c, s = np.cos(psi), np.sin(psi)
@@ -58,45 +98,84 @@ def heading_rotation(pitch, psi):
     return ry @ rx
 
 
-def table_node(geometry, viscosity, resolution, gap, pitch):
-    """Reference ``K'`` and ``p'`` at one (gap, pitch) node for the ``N_PSI`` angles.
+def pitch_nodes(a, b, r_env, tail_end):
+    """:data:`BASE_PITCHES` with the pitches where the lowest point changes part.
 
-    Parameters
-    ----------
-    geometry : dict
-        ``a, b, helix_radius, pitch, length, filament_radius, chirality`` (m; +-1).
-    viscosity : float
-        Pa s.
-    resolution : int
-        Head rings; the flagellum gets ``2 resolution`` segments per turn.
-    gap : float
-        Head gap, m; ``inf`` for free space.
-    pitch : float
-        rad.
-
-    Returns
-    -------
-    ndarray (N_PSI, N_ENTRIES)
-        Samples at ``psi_j = 2 pi j / N_PSI``.
+    Those are the roots of ``head half-height = flagellum depth`` (a kink of the
+    tabulated values); a root closer than 0.005 rad to a base node replaces it.
     """
-    out = np.empty((N_PSI, N_ENTRIES))
-    wall = np.isfinite(gap)
-    for j in range(N_PSI):
-        R = heading_rotation(pitch, 2.0 * np.pi * j / N_PSI)
-        height = gap + spheroid_half_height(geometry["a"], geometry["b"], R) if wall else 0.0
-        K, prop, _, _ = swimmer_problem(
-            **geometry, R=R, centre=np.array([0.0, 0.0, height]), phase=0.0, z_wall=0.0,
-            wall=wall, viscosity=viscosity, n_rings=resolution,
-            segments_per_turn=2 * resolution)
-        out[j, :36] = K.ravel()
-        out[j, 36:] = prop
+    def diff(th):
+        st, ct = np.sin(th), np.cos(th)
+        return np.sqrt(a * a * st * st + b * b * ct * ct) - (r_env * ct + max(a * st,
+                                                                              tail_end * st))
+    grid = np.linspace(-np.pi / 2, np.pi / 2, 20001)
+    vals = np.array([diff(t) for t in grid])
+    nodes = list(BASE_PITCHES)
+    for i in np.nonzero(np.sign(vals[:-1]) * np.sign(vals[1:]) < 0)[0]:
+        lo, hi = grid[i], grid[i + 1]
+        for _ in range(60):
+            mid = 0.5 * (lo + hi)
+            if np.sign(diff(mid)) == np.sign(diff(lo)):
+                lo = mid
+            else:
+                hi = mid
+        root = 0.5 * (lo + hi)
+        nodes = [n for n in nodes if abs(n - root) >= 0.005 or abs(n) == np.pi / 2]
+        nodes.append(root)
+    return np.array(sorted(nodes))
+
+
+def scales(b):
+    """``(S, S_p)``: ``K = S K_hat S`` and ``p = S_p p_hat`` for lengths in units of ``b``
+    (m) and unit viscosity; diagonals of length 6."""
+    S = np.array([b**0.5] * 3 + [b**1.5] * 3)
+    S_p = np.array([b**2] * 3 + [b**3] * 3)
+    return S, S_p
+
+
+def tail_frame_samples(K_lab, p_lab, pitch, psi):
+    """Lab ``K`` (6, 6) and ``p`` (6) of a node turned to the tail frame."""
+    Rt = tail_rotation(pitch, psi)
+    T = np.zeros((6, 6))
+    T[:3, :3] = Rt
+    T[3:, 3:] = Rt
+    return T.T @ K_lab @ T, T.T @ p_lab
+
+
+def lower_entries(L):
+    """The lower triangle of ``L`` (..., 6, 6) row-major, (..., 21)."""
+    rows, cols = np.tril_indices(6)
+    return L[..., rows, cols]
+
+
+def node_entries(samples, pitch, free_K, free_p, b):
+    """Stored numbers of one node from its tail-frame reference samples.
+
+    ``samples`` (N_PSI, 42): ``K_t`` (36, row-major) and ``p_t`` (6) at
+    ``psi_j = 2 pi j / N_PSI``, SI and unit viscosity; ``free_K`` (6, 6) and ``free_p``
+    (6) the normalised free-space values. Returns (N_PSI, N_ENTRIES): the lower
+    triangle of the normalised tail-frame excess ``dK_t`` and ``dp_t``.
+
+    Raises
+    ------
+    numpy.linalg.LinAlgError
+        If ``dK_t`` is not positive definite (a node the reference does not resolve).
+    """
+    S, S_p = scales(b)
+    out = np.empty((samples.shape[0], N_ENTRIES))
+    for j in range(samples.shape[0]):
+        dK = samples[j, :36].reshape(6, 6) / np.outer(S, S) - free_K
+        dK = 0.5 * (dK + dK.T)
+        np.linalg.cholesky(dK)  # positive definite, or LinAlgError
+        out[j, :N_L] = lower_entries(dK)
+        out[j, N_L:] = samples[j, 36:] / S_p - free_p
     return out
 
 
 def fourier_coefficients(samples):
     """Real DFT of ``samples`` (N_PSI, ...) along axis 0: ``[a0, a1, b1, ..., a_{N/2}]``,
     so that ``f(psi) = sum c_k e_k(psi)`` with ``e = [1, cos psi, sin psi, ...,
-    cos(N/2 psi)]`` (:func:`_psi_basis`) interpolates the samples."""
+    cos(N/2 psi)]`` interpolates the samples."""
     n = samples.shape[0]
     psi = 2.0 * np.pi * np.arange(n) / n
     coeffs = np.empty_like(samples)
@@ -112,11 +191,12 @@ def fourier_coefficients(samples):
     return coeffs
 
 
-def monotone_slopes(x, y):
-    """Fritsch-Butland slopes ``dy/dx`` at the nodes ``x`` (n,) of ``y`` (n, ...):
+def monotone_slopes(x, y, axis=0):
+    """Fritsch-Butland slopes ``dy/dx`` at the nodes ``x`` (n,) of ``y`` along ``axis``:
     the weighted harmonic mean of the neighbouring secants where they agree in sign,
     zero where they do not, the one-sided secant at the ends. The cubic Hermite
     interpolant with these slopes has no overshoot."""
+    y = np.moveaxis(y, axis, 0)
     h = np.diff(x)
     d = np.diff(y, axis=0) / h.reshape(-1, *([1] * (y.ndim - 1)))
     m = np.empty_like(y)
@@ -129,30 +209,38 @@ def monotone_slopes(x, y):
         with np.errstate(divide="ignore", invalid="ignore"):
             w = 3.0 * (h1 + h2) / ((2.0 * h2 + h1) / d1 + (h2 + 2.0 * h1) / d2)
         m[i] = np.where(same, w, 0.0)
-    return m
+    return np.moveaxis(m, 0, axis)
 
 
-def free_space_layer(free_samples):
-    """Free-space samples (taken at pitch 0) rotated to every table pitch.
+def parabolic_slopes(x, y, axis=0):
+    """Slopes ``dy/dx`` at the nodes ``x`` (n,) of ``y`` along ``axis``: the derivative
+    of the parabola through each node and its two neighbours (one-sided at the ends),
+    second-order accurate on an uneven grid, so the cubic Hermite interpolant is
+    third-order accurate for a smooth function."""
+    y = np.moveaxis(y, axis, 0)
+    h = np.diff(x)
+    d = np.diff(y, axis=0) / h.reshape(-1, *([1] * (y.ndim - 1)))
+    m = np.empty_like(y)
+    for i in range(1, len(x) - 1):
+        h1, h2 = h[i - 1], h[i]
+        m[i] = (h2 * d[i - 1] + h1 * d[i]) / (h1 + h2)
+    h1, h2 = h[0], h[1]
+    m[0] = ((2 * h1 + h2) * d[0] - h1 * d[1]) / (h1 + h2)
+    h1, h2 = h[-1], h[-2]
+    m[-1] = ((2 * h1 + h2) * d[-1] - h1 * d[-2]) / (h1 + h2)
+    return np.moveaxis(m, 0, axis)
 
-    ``free_samples`` (N_PSI, N_ENTRIES) in the heading frame at pitch 0; returns
-    (n_pitch, N_PSI, N_ENTRIES).
-    """
-    out = np.empty((len(PITCH_NODES), *free_samples.shape))
-    for i, th in enumerate(PITCH_NODES):
-        c, s = np.cos(th), np.sin(th)
-        ry = np.array([[c, 0.0, -s], [0.0, 1.0, 0.0], [s, 0.0, c]])
-        T = np.zeros((6, 6))
-        T[:3, :3] = ry
-        T[3:, 3:] = ry
-        for j in range(free_samples.shape[0]):
-            K = free_samples[j, :36].reshape(6, 6)
-            out[i, j, :36] = (T @ K @ T.T).ravel()
-            out[i, j, 36:] = T @ free_samples[j, 36:]
-    return out
+
+def hermite_table(log_gaps, pitches, coeffs):
+    """Values, slopes in ``ln d`` and ``theta`` and cross slopes of ``coeffs``
+    (n_gap, n_pitch, N_PSI, N_ENTRIES), stacked on the last axis: (..., 4 N_ENTRIES)."""
+    dx = monotone_slopes(log_gaps, coeffs, axis=0)
+    dy = parabolic_slopes(pitches, coeffs, axis=1)
+    dxy = parabolic_slopes(pitches, dx, axis=1)
+    return np.ascontiguousarray(np.concatenate((coeffs, dx, dy, dxy), axis=-1))
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _bracket(nodes, x):
     """Index ``i`` and weight ``w`` of ``x`` between ``nodes[i]`` and ``nodes[i + 1]``,
     clamped to the ends (``w`` in [0, 1])."""
@@ -161,167 +249,241 @@ def _bracket(nodes, x):
         return 0, 0.0
     if x >= nodes[n - 1]:
         return n - 2, 1.0
-    i = 0
-    while nodes[i + 1] < x:
-        i += 1
-    return i, (x - nodes[i]) / (nodes[i + 1] - nodes[i])
+    lo = 0
+    hi = n - 1
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if nodes[mid] <= x:
+            lo = mid
+        else:
+            hi = mid
+    return lo, (x - nodes[lo]) / (nodes[lo + 1] - nodes[lo])
+
+
+@njit(cache=True)
+def _hermite_weights(t, h, out):
+    """Cubic Hermite basis at ``t`` in [0, 1] on an interval of length ``h``:
+    ``out = [h00, h01, h10 h, h11 h]`` (values at the two ends, then slopes)."""
+    t2 = t * t
+    t3 = t2 * t
+    out[0] = 2.0 * t3 - 3.0 * t2 + 1.0
+    out[1] = -2.0 * t3 + 3.0 * t2
+    out[2] = (t3 - 2.0 * t2 + t) * h
+    out[3] = (t3 - t2) * h
 
 
 @njit(cache=True, error_model="numpy")
-def calibrated_resistance(table, log_gaps, pitches, a, b, R, height, phase, scratch, K_out,
-                          prop_out):
-    """Swimmer resistance and propulsion per unit tail rate from the calibration table.
+def wall_correction(table, log_gaps, pitches, clearance, height, pitch, cos_psi, sin_psi,
+                    scratch):
+    """Interpolated ``[dK_t (21), dp_t (6)]`` (tail frame) into ``scratch[0, :N_ENTRIES]``.
 
     Parameters
     ----------
-    table : ndarray (n_gap + 1, n_pitch, N_PSI, 2 N_ENTRIES)
-        Fourier coefficients in ``psi`` of ``K'`` and ``p'`` (module docstring), then
-        their slopes in ``ln delta`` (:func:`monotone_slopes`); the last gap layer is
-        free space.
+    table : ndarray (n_gap, n_pitch, N_PSI, 4 N_ENTRIES)
+        :func:`hermite_table` of the Fourier coefficients in ``psi``.
     log_gaps : ndarray (n_gap,)
-        ``ln`` of the gap nodes (m).
+        ``ln`` of the clearance nodes (units of ``b``).
     pitches : ndarray (n_pitch,)
-        Pitch nodes, rad.
+        Pitch nodes, rad, spanning ``[-pi/2, pi/2]``.
+    clearance, height : float
+        Clearance of the lowest point and height of the head centre, units of ``b``.
+    pitch : float
+        rad.
+    cos_psi, sin_psi : float
+        Cosine and sine of ``psi``.
+    scratch : ndarray (3, N_ENTRIES)
+        Row 0 the result; rows 1-2 work space.
+    """
+    n_gap = log_gaps.shape[0]
+    n_e = N_ENTRIES
+    decay = 1.0
+    top = np.exp(log_gaps[n_gap - 1])
+    if clearance > top:
+        decay = (height - clearance + top) / height
+        x = log_gaps[n_gap - 1]
+    else:
+        x = np.log(max(clearance, 1e-300))
+    i_g, t = _bracket(log_gaps, x)
+    i_p, s = _bracket(pitches, pitch)
+    wg = scratch[1, 0:4]
+    wp = scratch[1, 4:8]
+    basis = scratch[1, 8:8 + N_PSI]
+    _hermite_weights(t, log_gaps[i_g + 1] - log_gaps[i_g], wg)
+    _hermite_weights(s, pitches[i_p + 1] - pitches[i_p], wp)
+    # [1, cos psi, sin psi, cos 2psi, sin 2psi, cos 3psi] by the angle-addition recurrence
+    basis[0] = 1.0
+    ck, sk = cos_psi, sin_psi
+    for c in range(1, N_PSI, 2):
+        basis[c] = ck
+        if c + 1 < N_PSI:
+            basis[c + 1] = sk
+        ck, sk = ck * cos_psi - sk * sin_psi, sk * cos_psi + ck * sin_psi
+    out = scratch[0]
+    for e in range(n_e):
+        out[e] = 0.0
+    for u in range(2):
+        for v in range(2):
+            # value, d/dx, d/dy, d2/dxdy at the corner (i_g + u, i_p + v)
+            w0 = wg[u] * wp[v]
+            w1 = wg[2 + u] * wp[v]
+            w2 = wg[u] * wp[2 + v]
+            w3 = wg[2 + u] * wp[2 + v]
+            for c in range(N_PSI):
+                row = table[i_g + u, i_p + v, c]
+                bc = basis[c]
+                a0 = bc * w0
+                a1 = bc * w1
+                a2 = bc * w2
+                a3 = bc * w3
+                for e in range(n_e):
+                    out[e] += (a0 * row[e] + a1 * row[n_e + e] + a2 * row[2 * n_e + e]
+                               + a3 * row[3 * n_e + e])
+    if decay < 1.0:
+        for e in range(n_e):
+            out[e] *= decay
+
+
+@njit(cache=True)
+def _congruence(Q, A, i0, j0, tmp, out):
+    """``out[i0:i0+3, j0:j0+3] += Q A[i0:i0+3, j0:j0+3] Q^T`` (3x3 blocks; ``tmp`` 3x3)."""
+    for i in range(3):
+        for j in range(3):
+            acc = 0.0
+            for m in range(3):
+                acc += Q[i, m] * A[i0 + m, j0 + j]
+            tmp[i, j] = acc
+    for i in range(3):
+        for j in range(3):
+            acc = 0.0
+            for m in range(3):
+                acc += tmp[i, m] * Q[j, m]
+            out[i0 + i, j0 + j] += acc
+
+
+@njit(cache=True)
+def _scaled_from_lower(vals, b, A):
+    """``A = S X S`` from the lower triangle ``vals[:21]`` of the symmetric ``X``
+    (``S`` of :func:`scales`)."""
+    k = 0
+    for i in range(6):
+        si = np.sqrt(b) if i < 3 else b * np.sqrt(b)
+        for j in range(i + 1):
+            sj = np.sqrt(b) if j < 3 else b * np.sqrt(b)
+            A[i, j] = vals[k] * si * sj
+            A[j, i] = A[i, j]
+            k += 1
+
+
+@njit(cache=True)
+def _is_positive_semidefinite(A, L):
+    """Whether the symmetric ``A`` (6, 6) has a Cholesky factor (into ``L``, 6x6
+    scratch) with non-negative pivots."""
+    for j in range(6):
+        d = A[j, j]
+        for m in range(j):
+            d -= L[j, m] * L[j, m]
+        if d < 0.0:
+            return False
+        L[j, j] = np.sqrt(d)
+        for i in range(j + 1, 6):
+            acc = A[i, j]
+            for m in range(j):
+                acc -= L[i, m] * L[j, m]
+            L[i, j] = acc / L[j, j] if L[j, j] > 0.0 else 0.0
+    return True
+
+
+@njit(cache=True)
+def _project_positive_semidefinite(A):
+    """``A`` replaced by its nearest positive-semidefinite matrix (Frobenius norm):
+    the negative eigenvalues set to zero (Higham 1988). The wall only adds
+    dissipation, so its excess is positive semidefinite; an interpolant that strays
+    below is put back (not met at 2000 random poses; tested)."""
+    w, V = np.linalg.eigh(np.ascontiguousarray(A))
+    for i in range(6):
+        for j in range(6):
+            acc = 0.0
+            for k in range(6):
+                if w[k] > 0.0:
+                    acc += V[i, k] * w[k] * V[j, k]
+            A[i, j] = acc
+
+
+@njit(cache=True, error_model="numpy")
+def calibrated_resistance(table, free, log_gaps, pitches, a, b, r_env, tail_end, R, height,
+                          phase, scratch, K_out, prop_out):
+    """Swimmer resistance and propulsion per unit tail rate, unit viscosity, lab frame.
+
+    Parameters
+    ----------
+    table, log_gaps, pitches : ndarray
+        The wall's excess (:func:`wall_correction`).
+    free : ndarray (N_ENTRIES,)
+        Free-space ``K_t`` (lower triangle) and ``p_t`` in the tail frame, normalised.
     a, b : float
         Head semi-axes, m.
+    r_env, tail_end : float
+        Flagellum envelope radius and the body ``x`` of its far end (``-tail_end``), m.
     R : ndarray (3, 3)
         Body -> lab rotation.
     height : float
         Head centre above the wall, m; ``inf`` for no wall.
     phase : float
         Tail phase, rad.
-    scratch : ndarray (5, N_ENTRIES)
-        Work space (no allocation): the values at four pitch nodes and the result
-        (``N_ENTRIES >= N_PSI``).
+    scratch : ndarray (12, N_ENTRIES)
+        Work space (no allocation).
     K_out : ndarray (6, 6)
-        Overwritten with ``K`` (lab, about the head centre).
+        Overwritten with ``K`` (lab, about the head centre, unit viscosity).
     prop_out : ndarray (6,)
-        Overwritten with the fluid's wrench per rad/s of tail rate (lab).
+        Overwritten with the fluid's wrench per rad/s of tail rate (lab, unit viscosity).
     """
-    ex, ey, ez = R[0, 0], R[1, 0], R[2, 0]
-    beta = np.arctan2(ey, ex)
-    theta = np.arcsin(min(1.0, max(-1.0, ez)))
-    cb, sb = np.cos(beta), np.sin(beta)
-    # roll rho of R = Rz(beta) Ry(-theta) Rx(rho): body y is (0, cos rho, sin rho) after
-    # undoing the yaw and the pitch
-    ct, st = np.cos(theta), np.sin(theta)
-    hx = cb * R[0, 1] + sb * R[1, 1]
-    ny = -sb * R[0, 1] + cb * R[1, 1]
-    roll = np.arctan2(-st * hx + ct * R[2, 1], ny)
-    psi = phase + roll
-    n_c = table.shape[2]
-    n_gap = log_gaps.shape[0]
-    n_e = table.shape[3] // 2
-    gap = height - spheroid_half_height(a, b, R)
-    # gap: cubic Hermite in ln(gap) with the stored monotone slopes, clamped to the
-    # ends; above the last node linear in 1/h towards free space
-    free_w = 0.0
-    x = log_gaps[n_gap - 1]
-    if not np.isfinite(height):
-        free_w = 1.0
-    elif gap >= np.exp(log_gaps[n_gap - 1]):
-        h_top = np.exp(log_gaps[n_gap - 1]) + (height - gap)
-        free_w = 1.0 - h_top / height
-    else:
-        x = max(np.log(max(gap, 1e-300)), log_gaps[0])
-    i_g, t = _bracket(log_gaps, x)
-    dx = log_gaps[i_g + 1] - log_gaps[i_g]
-    t2 = t * t
-    t3 = t2 * t
-    live = 1.0 - free_w
-    h00 = (2.0 * t3 - 3.0 * t2 + 1.0) * live
-    h10 = (t3 - 2.0 * t2 + t) * dx * live
-    h01 = (-2.0 * t3 + 3.0 * t2) * live
-    h11 = (t3 - t2) * dx * live
-    # pitch: the gap-interpolated values at the four nodes around theta, then a
-    # monotone cubic Hermite in theta (C1; held beyond the end nodes)
-    n_p = pitches.shape[0]
-    th = min(max(theta, pitches[0]), pitches[n_p - 1])
-    i_p, t_p = _bracket(pitches, th)
-    p0 = min(max(i_p - 1, 0), n_p - 4)
-    for c in range(n_c):  # the Fourier basis in psi, kept in the result row meanwhile
-        if c == 0:
-            scratch[4, c] = 1.0
-        elif c % 2 == 1:
-            scratch[4, c] = np.cos(((c + 1) // 2) * psi)
-        else:
-            scratch[4, c] = np.sin((c // 2) * psi)
-    for k in range(4):
-        ip = p0 + k
-        for e in range(n_e):
-            scratch[k, e] = 0.0
-        for c in range(n_c):
-            bc = scratch[4, c]
-            a0 = bc * h00
-            a1 = bc * h10
-            a2 = bc * h01
-            a3 = bc * h11
-            af = bc * free_w
-            for e in range(n_e):
-                scratch[k, e] += (a0 * table[i_g, ip, c, e]
-                                  + a1 * table[i_g, ip, c, n_e + e]
-                                  + a2 * table[i_g + 1, ip, c, e]
-                                  + a3 * table[i_g + 1, ip, c, n_e + e]
-                                  + af * table[n_gap, ip, c, e])
-    # the bracket [i_p, i_p + 1] is rows j0, j0 + 1 of the scratch
-    j0 = i_p - p0
-    hp = pitches[i_p + 1] - pitches[i_p]
-    q2 = t_p * t_p
-    q3 = q2 * t_p
-    g00 = 2.0 * q3 - 3.0 * q2 + 1.0
-    g10 = (q3 - 2.0 * q2 + t_p) * hp
-    g01 = -2.0 * q3 + 3.0 * q2
-    g11 = (q3 - q2) * hp
-    for e in range(n_e):
-        y0 = scratch[j0, e]
-        y1 = scratch[j0 + 1, e]
-        d = (y1 - y0) / hp
-        m0 = d
-        m1 = d
-        if j0 > 0:
-            m0 = _fb_slope(pitches[i_p] - pitches[i_p - 1], hp,
-                           (y0 - scratch[j0 - 1, e]) / (pitches[i_p] - pitches[i_p - 1]), d)
-        if j0 + 2 < 4:
-            h2 = pitches[i_p + 2] - pitches[i_p + 1]
-            m1 = _fb_slope(hp, h2, d, (scratch[j0 + 2, e] - y1) / h2)
-        scratch[4, e] = g00 * y0 + g10 * m0 + g01 * y1 + g11 * m1
-    vals = scratch[4]
-    # K = T K' T^T with T = blkdiag(Rz, Rz), p = T p'
+    cp, sp = np.cos(phase), np.sin(phase)
+    Rt = scratch[3:6, 0:3]  # tail frame -> lab
+    for i in range(3):
+        Rt[i, 0] = R[i, 0]
+        Rt[i, 1] = cp * R[i, 1] + sp * R[i, 2]
+        Rt[i, 2] = -sp * R[i, 1] + cp * R[i, 2]
+    tmp = scratch[3:6, 3:6]
+    A = scratch[6:12, 0:6]
+    b2 = b * b
+    # free space: K = T K_t T^T, p = T p_t, exact at every orientation
+    _scaled_from_lower(free, b, A)
+    for i in range(6):
+        for j in range(6):
+            K_out[i, j] = 0.0
     for bi in range(2):
         for bj in range(2):
-            for i in range(3):
-                for j in range(3):
-                    s = 0.0
-                    for k in range(3):
-                        rk = _rz(cb, sb, i, k)
-                        if rk == 0.0:
-                            continue
-                        for m in range(3):
-                            rm = _rz(cb, sb, j, m)
-                            if rm != 0.0:
-                                s += rk * vals[(3 * bi + k) * 6 + 3 * bj + m] * rm
-                    K_out[3 * bi + i, 3 * bj + j] = s
+            _congruence(Rt, A, 3 * bi, 3 * bj, tmp, K_out)
+        sc = b2 if bi == 0 else b2 * b
         for i in range(3):
-            s = 0.0
-            for k in range(3):
-                s += _rz(cb, sb, i, k) * vals[36 + 3 * bi + k]
-            prop_out[3 * bi + i] = s
-
-
-@njit(cache=True, inline="always")
-def _fb_slope(h1, h2, d1, d2):
-    """Fritsch-Butland slope at a node between secants ``d1`` (step ``h1``) and ``d2``
-    (step ``h2``): zero where they differ in sign (as :func:`monotone_slopes`)."""
-    if d1 * d2 <= 0.0:
-        return 0.0
-    return 3.0 * (h1 + h2) / ((2.0 * h2 + h1) / d1 + (h2 + 2.0 * h1) / d2)
-
-
-@njit(cache=True, inline="always")
-def _rz(c, s, i, k):
-    """Entry ``(i, k)`` of the rotation by ``(c, s) = (cos, sin)`` about z."""
-    if i == 2 or k == 2:
-        return 1.0 if i == k else 0.0
-    if i == k:
-        return c
-    return -s if i == 0 else s
+            acc = 0.0
+            for m in range(3):
+                acc += Rt[i, m] * free[N_L + 3 * bi + m]
+            prop_out[3 * bi + i] = sc * acc
+    if not np.isfinite(height):
+        return
+    # the wall's excess, tail frame: R_t = Rz(beta) Ry(-theta) Rx(psi), so
+    # R_t[2] = (st, ct sin psi, ct cos psi); at a vertical axis psi is any (the table
+    # there varies with psi as a turn about the axis)
+    st = min(1.0, max(-1.0, R[2, 0]))
+    ct = np.sqrt(1.0 - st * st)
+    hyp = np.sqrt(Rt[2, 1] * Rt[2, 1] + Rt[2, 2] * Rt[2, 2])
+    cos_psi, sin_psi = 1.0, 0.0
+    if hyp > 0.0:
+        cos_psi, sin_psi = Rt[2, 2] / hyp, Rt[2, 1] / hyp
+    clearance = body_clearance(height, st, ct, a, b, r_env, tail_end)
+    wall_correction(table, log_gaps, pitches, clearance / b, height / b, np.arcsin(st),
+                    cos_psi, sin_psi, scratch)
+    vals = scratch[0]
+    _scaled_from_lower(vals, b, A)
+    if not _is_positive_semidefinite(A, scratch[6:12, 6:12]):
+        _project_positive_semidefinite(A)
+    for bi in range(2):
+        for bj in range(2):
+            _congruence(Rt, A, 3 * bi, 3 * bj, tmp, K_out)
+        sc = b2 if bi == 0 else b2 * b
+        for i in range(3):
+            acc = 0.0
+            for m in range(3):
+                acc += Rt[i, m] * vals[N_L + 3 * bi + m]
+            prop_out[3 * bi + i] += sc * acc

@@ -250,6 +250,30 @@ def tail_resistance_lab(r_head, R, phase, helix_radius, pitch, length, filament_
     tail_propulsion_lab(K_out, R, tail_rate, prop_out)
 
 
+@njit(cache=True, error_model="numpy")
+def tail_midpoints_lab(r_head, R, phase, helix_radius, pitch, length, x_attach, chirality,
+                       n_segments, points_out):
+    """Lab positions (m) of the segment midpoints of :func:`tail_resistance_lab`, alone
+    (the contact springs' sample points when the resistance comes from elsewhere).
+
+    Body frame ``p_n = (-x_attach - (n + 1/2) ds, R_h cos psi_n, R_h sin psi_n)``,
+    ``psi_n = phase + chi k (n + 1/2) ds``, ``ds = L / n_segments``; lab
+    ``r_head + R p_n``. ``points_out`` (n_segments, 3).
+    """
+    k = 2.0 * np.pi / pitch
+    ds = length / n_segments
+    dpsi = chirality * k * ds
+    cos_step, sin_step = np.cos(dpsi), np.sin(dpsi)
+    psi0 = phase + 0.5 * dpsi
+    c, sn = np.cos(psi0), np.sin(psi0)  # psi_n by the angle-addition recurrence
+    for n in range(n_segments):
+        x = -x_attach - (n + 0.5) * ds
+        for i in range(3):
+            points_out[n, i] = (r_head[i] + R[i, 0] * x
+                                + helix_radius * (R[i, 1] * c + R[i, 2] * sn))
+        c, sn = c * cos_step - sn * sin_step, sn * cos_step + c * sin_step
+
+
 @njit(cache=True, error_model="numpy", inline="always")
 def _wall_weights(helix, height0, r20, r21, r22, filament_radius, h_cross, normal_offset,
                   two_pi_mu_dl, weights_out):

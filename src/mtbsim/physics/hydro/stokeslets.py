@@ -557,3 +557,35 @@ def swimmer_problem(a, b, helix_radius, pitch, length, filament_radius, chiralit
     wrenches(sites, w, centre, f, n_p, n, tail)
     total = head + tail
     return total[:, :6], -total[:, 6], head[:, :6], tail[:, :6]
+
+
+CONVERGENCE_ORDER = 2.5
+"""Observed order ``p`` of the reference's error ``~ n^-p`` in the near-wall yaw rate
+and the free speed of the MSR-1 swimmer (resolutions 6-12, docs/validation.md); used by
+:func:`extrapolated_problem`."""
+RESOLUTION_STEP = 2
+"""The second resolution of the extrapolation is ``n + RESOLUTION_STEP``."""
+
+
+def extrapolated_problem(a, b, helix_radius, pitch, length, filament_radius, chirality, R,
+                         centre, phase, z_wall, wall, viscosity, resolution):
+    """``(K, prop)`` of :func:`swimmer_problem` extrapolated in the resolution.
+
+    Richardson extrapolation from ``n`` and ``n2 = n + RESOLUTION_STEP`` with the
+    error ``~ n^-p`` (:data:`CONVERGENCE_ORDER`):
+    ``X = X_n2 + (X_n2 - X_n) n^p / (n2^p - n^p)``. Where the extrapolated resistance
+    would not be positive definite (not seen) the finer solve is returned.
+    """
+    out = []
+    for n in (resolution, resolution + RESOLUTION_STEP):
+        K, prop, _, _ = swimmer_problem(a, b, helix_radius, pitch, length, filament_radius,
+                                        chirality, R, centre, phase, z_wall, wall, viscosity,
+                                        n, 2 * n)
+        out.append((0.5 * (K + K.T), prop))
+    (K1, p1), (K2, p2) = out
+    n1, n2 = float(resolution), float(resolution + RESOLUTION_STEP)
+    c = n1**CONVERGENCE_ORDER / (n2**CONVERGENCE_ORDER - n1**CONVERGENCE_ORDER)
+    K = K2 + c * (K2 - K1)
+    if np.any(np.linalg.eigvalsh(K) <= 0.0):
+        return K2, p2
+    return K, p2 + c * (p2 - p1)

@@ -1,0 +1,64 @@
+"""Where each hydrodynamic model is validated, and how much of a run left that range.
+
+``calibrated``: the body's clearance (:func:`~mtbsim.physics.hydro.calibrated.body_clearance`)
+at or above the table's first node ``GAP_NODES[0] b`` (37 nm for MSR-1), every pitch,
+roll and tail phase (docs/validation.md, random poses). Below it the table's value at
+the first node is held and the penalty springs keep the body out of the wall.
+``rft``: the paper's model; its head wall factors are the sphere's, validated down to
+a gap of ``MIN_GAP_RATIO`` radii (below, held), its flagellum coefficients for a
+filament well above its own radius: the range is the same clearance, stated for
+comparison. No wall: every pose.
+"""
+
+import numpy as np
+
+from mtbsim.physics.hydro.calibrated import GAP_NODES, body_clearance
+
+
+def envelope_of(scenario) -> dict:
+    """The validated range of the scenario's model: ``{"model", "min_clearance_m"}``
+    (``min_clearance_m`` None without a wall)."""
+    sw = scenario.swimmer
+    bound = GAP_NODES[0] * sw.head_semi_minor if scenario.wall.enabled else None
+    return {"model": scenario.hydro.model, "min_clearance_m": bound}
+
+
+class EnvelopeTracker:
+    """Counts the output samples whose pose lies outside the validated range."""
+
+    def __init__(self, scenario):
+        sw = scenario.swimmer
+        self.wall = scenario.wall.enabled
+        self.z_wall = scenario.wall.height
+        self.geometry = (sw.head_semi_major, sw.head_semi_minor,
+                         sw.helix_radius + sw.filament_radius,
+                         sw.head_semi_major + sw.tail_length)
+        self.bound = envelope_of(scenario)["min_clearance_m"]
+        self.n = 0
+        self.outside = 0
+        self.min_clearance = np.inf
+
+    def update(self, chunk) -> None:
+        """Add a chunk's ``swimmer_position`` and ``swimmer_orientation`` rows."""
+        pos, quat = chunk["swimmer_position"], chunk["swimmer_orientation"]
+        self.n += len(pos)
+        if not self.wall or len(pos) == 0:
+            return
+        w, x, y, z = quat.T
+        st = np.clip(2 * (x * z - w * y), -1.0, 1.0)  # R[2, 0]: sine of the pitch
+        ct = np.sqrt(1.0 - st * st)
+        c = np.array([body_clearance(h - self.z_wall, s, k, *self.geometry)
+                      for h, s, k in zip(pos[:, 2], st, ct, strict=True)])
+        self.outside += int(np.count_nonzero(c < self.bound))
+        self.min_clearance = min(self.min_clearance, float(c.min()))
+
+    def metrics(self) -> dict:
+        """``outside_validated_range_fraction``, the bound, and the smallest clearance
+        (m) of the lowest point of the head or of the flagellum's envelope cylinder
+        (the table's coordinate, at or below the helix itself)."""
+        if not self.wall:
+            return {"outside_validated_range_fraction": 0.0, "min_envelope_clearance_m": None,
+                    "validated_min_clearance_m": None}
+        return {"outside_validated_range_fraction": self.outside / max(self.n, 1),
+                "min_envelope_clearance_m": self.min_clearance,
+                "validated_min_clearance_m": self.bound}

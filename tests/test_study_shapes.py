@@ -1,0 +1,69 @@
+"""Issue 16: a study over the cell's shape builds each new shape's hydrodynamic table
+once, as Dask tasks across the workers, before its runs (it crashed before:
+``daemonic processes are not allowed to have children``)."""
+
+import logging
+
+import numpy as np
+import pytest
+
+from mtbsim.simulate import hydro_cache
+
+STUDY = """\
+scenario = "msr1-wall"
+metrics = ["mean_speed_m_s"]
+[overrides]
+"simulation.duration" = 0.01
+[design]
+kind = "grid"
+[inputs]
+"swimmer.tail_length" = ["5.4 um", "6 um", "6.6 um"]
+"""
+
+
+@pytest.fixture
+def cheap_reference(monkeypatch, tmp_path):
+    """The reference's free-space node at the coarsest resolution for every job, its
+    resistance raised towards the wall (the wall's excess must be positive definite):
+    cheap, and a valid table of the right shape."""
+    monkeypatch.setenv("MTBSIM_CACHE_DIR", str(tmp_path / "cache"))
+    real = hydro_cache.node_samples
+    done = {}
+    def cheap(job):
+        geometry = job[0]
+        key = tuple(sorted(geometry.items()))
+        if key not in done:
+            done[key] = real((geometry, 4, np.inf, 0.0))
+        out = done[key].copy()
+        if np.isfinite(job[2]):
+            out[:, :36] *= 1.0 + 0.5 / (1.0 + job[2])
+        return out
+
+    monkeypatch.setattr(hydro_cache, "node_samples", cheap)
+
+
+def test_a_tail_length_study_builds_each_new_shape_once_on_the_workers(tmp_path,
+                                                                       cheap_reference):
+    from dask.distributed import Client, LocalCluster, get_task_stream
+
+    from mtbsim.app.studies import run_study
+
+    path = tmp_path / "tail.toml"
+    path.write_text(STUDY)
+    # threads, so that the workers see the cheap reference; the daemonic case is
+    # test_stokeslets_calibrated.test_a_daemonic_process_builds_in_process
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=False,
+                      dashboard_address=":0", silence_logs=logging.ERROR) as cluster, \
+            Client(cluster) as c, get_task_stream(c) as stream:
+        res = run_study(path, tmp_path / "out", client=c, progress=False)
+    solves = [t for t in stream.data if str(t["key"]).startswith("cheap")]
+    assert len({t["worker"] for t in solves}) == 2  # the solves ran on both workers
+    jobs_per_table = len(hydro_cache.table_jobs(
+        {"a": 1.5e-6, "b": 0.31e-6, "helix_radius": 0.25e-6, "pitch": 1.5e-6,
+         "length": 6e-6, "filament_radius": 12e-9, "chirality": 1.0}, 6))
+    # the two new shapes (-10 %, +10 %): every job once; the preset's own is shipped
+    assert len(solves) == 2 * jobs_per_table
+    assert len(list((tmp_path / "cache").iterdir())) == 2
+    assert (res.runs["status"] == "ok").all()
+    speeds = res.runs.sort_values("swimmer.tail_length")["mean_speed_m_s"].to_numpy()
+    assert np.all(np.isfinite(speeds)) and len(set(speeds)) == 3

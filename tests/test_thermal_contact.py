@@ -1,0 +1,51 @@
+"""Issue 16: with thermal noise the body stays out of the wall, to within the ~1 nm
+penetration of the contact springs (docs/model.md, Contact), over many seeds; and a run
+records how long it spent below the hydrodynamic model's validated clearance."""
+
+import numpy as np
+import pytest
+
+import mtbsim
+
+PENETRATION = 0.0
+"""Every state after a noisy step is out of the wall (the reflecting boundary)."""
+
+
+@pytest.mark.parametrize("model", ["rft", "calibrated"])
+def test_noise_does_not_push_the_body_into_the_wall(model):
+    worst = np.inf
+    for seed in range(8):
+        sc = mtbsim.load_scenario("msr1-wall", **{
+            "noise.thermal": True, "simulation.seed": seed, "simulation.duration": 0.4,
+            "hydro.model": model})
+        result = mtbsim.simulate(sc)
+        worst = min(worst, float(result.dataset["wall_gap"].values.min()))
+    assert worst >= -PENETRATION, worst
+
+
+def test_a_run_records_its_time_outside_the_validated_range():
+    sc = mtbsim.load_scenario("msr1-wall", **{"simulation.duration": 0.2})
+    m = mtbsim.simulate(sc).metrics
+    assert 0.0 <= m["outside_validated_range_fraction"] <= 1.0
+    assert m["validated_min_clearance_m"] == pytest.approx(0.12 * 0.31e-6)
+    assert np.isfinite(m["min_envelope_clearance_m"])
+    low = mtbsim.load_scenario("msr1-wall", **{"simulation.duration": 0.05,
+                                               "initial.position": [0.0, 0.0, 0.33e-6]})
+    m = mtbsim.simulate(low).metrics
+    assert m["outside_validated_range_fraction"] > 0.0
+    assert m["min_envelope_clearance_m"] < m["validated_min_clearance_m"]
+    bulk = mtbsim.simulate(mtbsim.load_scenario("msr1-bulk", **{"simulation.duration": 0.05}))
+    assert bulk.metrics["outside_validated_range_fraction"] == 0.0
+
+
+def test_the_cli_warns_once_when_a_run_leaves_the_validated_range(tmp_path, capfd):
+    from mtbsim.app.cli import main
+
+    code = main(["run", "msr1-wall", "--duration", "0.05", "--out", str(tmp_path), "--quiet",
+                 "--set", "initial.position=[0.0, 0.0, 0.33e-6]", "--name", "low"])
+    err = capfd.readouterr().err
+    assert code == 0
+    assert err.count("below the calibrated model's validated clearance") == 1
+    code = main(["run", "msr1-bulk", "--duration", "0.05", "--out", str(tmp_path), "--quiet"])
+    assert code == 0
+    assert "validated clearance" not in capfd.readouterr().err
