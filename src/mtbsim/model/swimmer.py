@@ -242,6 +242,13 @@ def body_gap(r, q, phase, P, W):
     ellipsoid_lowest_point(r, W.R, P.a, P.b, W.low)
     tail_midpoints_lab(r, W.R, phase, P.helix_radius, P.pitch, P.tail_length, P.a,
                        P.chirality, P.n_segments, W.points)
+    return surface_gap(P, W)
+
+
+@njit(cache=True, error_model="numpy")
+def surface_gap(P, W):
+    """Smallest distance (m) from the body's samples ``W.low`` (the head's lowest point)
+    and ``W.points`` (the flagellum's, less its radius) to the wall."""
     g = W.low[2] - P.z_wall
     for s in range(P.n_segments):
         d = W.points[s, 2] - P.filament_radius - P.z_wall

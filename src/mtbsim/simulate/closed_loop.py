@@ -34,6 +34,7 @@ from mtbsim.control.pwm import (
     pwm_signed_duty,
 )
 from mtbsim.control.reference import reference_eval
+from mtbsim.model.swimmer import surface_gap
 from mtbsim.physics.dh import forward_kinematics, ppr_ik_apply
 from mtbsim.physics.joint_limits import (
     N_LIMIT_ENERGIES,
@@ -51,7 +52,6 @@ from mtbsim.simulate.rig import (
     rig_pose,
     rig_record,
 )
-from mtbsim.simulate.swimmer_run import wall_gap
 from mtbsim.simulate.swimmer_step import (
     N_STATE,
     body_yaw,
@@ -299,7 +299,7 @@ def advance(S, n_steps, every, H, m, phase0, spec, spec_end, P, W, A, N, NW, R, 
             q_start[i] = joints[i, 0]
         _magnet_pose(A, q_start, T, spec.centre, spec.R_mag)
         n_contact = swimmer_rhs(t0, y, phase0, spec, P, W, B, G, H, v, k4[0])
-        gap = wall_gap(P, W) if P.wall else np.inf
+        gap = surface_gap(P, W) if P.wall else np.inf
         have_chol = False
         if N.enabled:  # the step's start configuration for the thermal increment
             for i in range(N_STATE):

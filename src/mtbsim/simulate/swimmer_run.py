@@ -5,6 +5,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
+from mtbsim.model.swimmer import surface_gap
 from mtbsim.physics.linalg import wrap_angle
 from mtbsim.simulate.swimmer_step import (
     N_STATE,
@@ -30,17 +31,6 @@ def init_state(y0) -> SwimmerState:
     return SwimmerState(y=y, yaw=np.array([body_yaw(y[3:7])]), step=np.zeros(1, np.int64))
 
 
-@njit(cache=True, error_model="numpy", inline="always")
-def wall_gap(P, W):
-    """Smallest distance (m) from the body surface to the wall after an evaluation."""
-    g = W.low[2] - P.z_wall
-    for s in range(P.n_segments):
-        d = W.points[s, 2] - P.filament_radius - P.z_wall
-        if d < g:
-            g = d
-    return g
-
-
 @njit(cache=True)
 def _record(row, t, S, phase0, spec, P, W, B, G, v, dy, out):
     n = swimmer_rhs(t, S.y, phase0, spec, P, W, B, G, 0.0, v, dy)
@@ -54,7 +44,7 @@ def _record(row, t, S, phase0, spec, P, W, B, G, v, dy, out):
     for i in range(4):
         quat[row, i] = S.y[3 + i]
     yaws[row] = S.yaw[0]
-    gap[row] = wall_gap(P, W) if P.wall else np.inf
+    gap[row] = surface_gap(P, W) if P.wall else np.inf
     contacts[row] = n
 
 

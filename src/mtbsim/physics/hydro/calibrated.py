@@ -47,6 +47,8 @@ propulsive force per rad/s ``~ mu b^2``, its torque ``~ mu b^3``).
 import numpy as np
 from numba import njit
 
+from mtbsim.physics.linalg import bracket
+
 N_PSI = 6
 """Samples of the tail frame's angle ``psi`` over one turn."""
 N_L = 21
@@ -243,20 +245,14 @@ def hermite_table(log_gaps, pitches, coeffs):
 @njit(cache=True)
 def _bracket(nodes, x):
     """Index ``i`` and weight ``w`` of ``x`` between ``nodes[i]`` and ``nodes[i + 1]``,
-    clamped to the ends (``w`` in [0, 1])."""
+    clamped to the ends (``w`` in [0, 1]); bisection by
+    :func:`~mtbsim.physics.linalg.bracket`."""
     n = nodes.shape[0]
     if x <= nodes[0]:
         return 0, 0.0
     if x >= nodes[n - 1]:
         return n - 2, 1.0
-    lo = 0
-    hi = n - 1
-    while hi - lo > 1:
-        mid = (lo + hi) // 2
-        if nodes[mid] <= x:
-            lo = mid
-        else:
-            hi = mid
+    lo = bracket(nodes, x)
     return lo, (x - nodes[lo]) / (nodes[lo + 1] - nodes[lo])
 
 
@@ -361,15 +357,15 @@ def _congruence(Q, A, i0, j0, tmp, out):
 
 
 @njit(cache=True)
-def _scaled_from_lower(vals, b, A):
-    """``A = S X S`` from the lower triangle ``vals[:21]`` of the symmetric ``X``
-    (``S`` of :func:`scales`)."""
+def _scaled_from_lower(vals, b, add, A):
+    """``A = S X S`` (``add``: ``A += S X S``) from the lower triangle ``vals[:21]`` of
+    the symmetric ``X`` (``S`` of :func:`scales`)."""
     k = 0
     for i in range(6):
         si = np.sqrt(b) if i < 3 else b * np.sqrt(b)
         for j in range(i + 1):
             sj = np.sqrt(b) if j < 3 else b * np.sqrt(b)
-            A[i, j] = vals[k] * si * sj
+            A[i, j] = vals[k] * si * sj + (A[i, j] if add else 0.0)
             A[j, i] = A[i, j]
             k += 1
 
@@ -444,10 +440,33 @@ def calibrated_resistance(table, free, log_gaps, pitches, a, b, r_env, tail_end,
         Rt[i, 1] = cp * R[i, 1] + sp * R[i, 2]
         Rt[i, 2] = -sp * R[i, 1] + cp * R[i, 2]
     tmp = scratch[3:6, 3:6]
-    A = scratch[6:12, 0:6]
+    A = scratch[6:12, 0:6]  # K_t, normalised lengths turned back to SI, unit viscosity
+    vals = scratch[0]
+    if np.isfinite(height):
+        # the wall's excess, tail frame: R_t = Rz(beta) Ry(-theta) Rx(psi), so
+        # R_t[2] = (st, ct sin psi, ct cos psi); at a vertical axis psi is any (the
+        # table there varies with psi as a turn about the axis)
+        st = min(1.0, max(-1.0, R[2, 0]))
+        ct = np.sqrt(1.0 - st * st)
+        hyp = np.sqrt(Rt[2, 1] * Rt[2, 1] + Rt[2, 2] * Rt[2, 2])
+        cos_psi, sin_psi = 1.0, 0.0
+        if hyp > 0.0:
+            cos_psi, sin_psi = Rt[2, 2] / hyp, Rt[2, 1] / hyp
+        clearance = body_clearance(height, st, ct, a, b, r_env, tail_end)
+        wall_correction(table, log_gaps, pitches, clearance / b, height / b, np.arcsin(st),
+                        cos_psi, sin_psi, scratch)
+        _scaled_from_lower(vals, b, False, A)
+        if not _is_positive_semidefinite(A, scratch[6:12, 6:12]):
+            _project_positive_semidefinite(A)
+        for e in range(N_L, N_ENTRIES):
+            vals[e] += free[e]
+        _scaled_from_lower(free, b, True, A)
+    else:
+        for e in range(N_L, N_ENTRIES):
+            vals[e] = free[e]
+        _scaled_from_lower(free, b, False, A)
+    # K = T K_t T^T, p = T p_t with the actual orientation: free space exact
     b2 = b * b
-    # free space: K = T K_t T^T, p = T p_t, exact at every orientation
-    _scaled_from_lower(free, b, A)
     for i in range(6):
         for j in range(6):
             K_out[i, j] = 0.0
@@ -458,32 +477,5 @@ def calibrated_resistance(table, free, log_gaps, pitches, a, b, r_env, tail_end,
         for i in range(3):
             acc = 0.0
             for m in range(3):
-                acc += Rt[i, m] * free[N_L + 3 * bi + m]
-            prop_out[3 * bi + i] = sc * acc
-    if not np.isfinite(height):
-        return
-    # the wall's excess, tail frame: R_t = Rz(beta) Ry(-theta) Rx(psi), so
-    # R_t[2] = (st, ct sin psi, ct cos psi); at a vertical axis psi is any (the table
-    # there varies with psi as a turn about the axis)
-    st = min(1.0, max(-1.0, R[2, 0]))
-    ct = np.sqrt(1.0 - st * st)
-    hyp = np.sqrt(Rt[2, 1] * Rt[2, 1] + Rt[2, 2] * Rt[2, 2])
-    cos_psi, sin_psi = 1.0, 0.0
-    if hyp > 0.0:
-        cos_psi, sin_psi = Rt[2, 2] / hyp, Rt[2, 1] / hyp
-    clearance = body_clearance(height, st, ct, a, b, r_env, tail_end)
-    wall_correction(table, log_gaps, pitches, clearance / b, height / b, np.arcsin(st),
-                    cos_psi, sin_psi, scratch)
-    vals = scratch[0]
-    _scaled_from_lower(vals, b, A)
-    if not _is_positive_semidefinite(A, scratch[6:12, 6:12]):
-        _project_positive_semidefinite(A)
-    for bi in range(2):
-        for bj in range(2):
-            _congruence(Rt, A, 3 * bi, 3 * bj, tmp, K_out)
-        sc = b2 if bi == 0 else b2 * b
-        for i in range(3):
-            acc = 0.0
-            for m in range(3):
                 acc += Rt[i, m] * vals[N_L + 3 * bi + m]
-            prop_out[3 * bi + i] += sc * acc
+            prop_out[3 * bi + i] = sc * acc
