@@ -146,8 +146,12 @@ def test_export_csv_and_parquet_carry_units(saved, tmp_path, capsys):
     assert data.shape[1] == len(header)
     assert main(["export", str(folder), "--to", "parquet"]) == 0
     table = pq.read_table(folder / "result.parquet")
-    assert table.schema.field("swimmer_yaw").metadata[b"units"] == b"rad"
-    np.testing.assert_array_equal(table.column("time").to_numpy(), data[:, 0])
+    # the same column names in both files (issue 21), the units also in the metadata
+    assert table.column_names == header
+    assert table.schema.field("swimmer_yaw [rad]").metadata[b"units"] == b"rad"
+    assert table.schema.field("time [s]").metadata[b"units"] == b"s"
+    for i, name in enumerate(header):
+        np.testing.assert_array_equal(table.column(name).to_numpy(), data[:, i], err_msg=name)
     # an existing file is kept unless asked
     assert main(["export", str(folder), "--to", "csv", "--out", str(csv)]) == 2
     assert "--force" in capsys.readouterr().err

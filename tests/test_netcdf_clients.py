@@ -88,7 +88,6 @@ def _expected_units():
         else:
             units.update({f"{s.name}_{label}": u
                           for label, u in zip(COORDS[s.dims[-1]], s.units, strict=True)})
-    units[TIME.name] = "s since 1970-01-01 00:00:00"
     return units
 
 
@@ -188,6 +187,48 @@ def test_attribute_types_are_the_classic_ones():
     for bad in (None, {"a": 1}, [[1, 2]], [], 2**70):
         with pytest.raises(TypeError):
             netcdf_attribute(bad)
+
+
+@pytest.mark.parametrize("absent", [("cftime", "netCDF4"), ()],
+                         ids=["clean-install", "with-netCDF4-and-cftime"])
+def test_plain_xarray_opens_the_file_as_elapsed_seconds(path, absent):
+    """``xarray.open_dataset(path)`` with xarray's defaults (time decoding on) gives the
+    simulated time in s, and ``sel`` by seconds works (issue 21): in a clean install
+    (neither cftime nor netCDF4, which needs cftime; xarray reads with h5netcdf) and
+    with both (xarray's default engine is then netCDF4)."""
+    probe = (
+        "import sys\n"
+        f"sys.modules.update(dict.fromkeys({list(absent)!r}))  # not installed\n"
+        "import warnings\n"
+        "warnings.simplefilter('error')\n"
+        "import numpy as np, xarray as xr\n"
+        f"ds = xr.open_dataset({str(path)!r})\n"
+        "assert ds.time.dtype == np.float64, ds.time.dtype\n"
+        "assert ds.time.attrs['units'] == 's', ds.time.attrs\n"
+        "row = ds.sel(time=0.01, method='nearest')\n"
+        "print(float(ds.time[0]), float(ds.time[-1]), float(row.time))\n")
+    proc = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True,
+                          timeout=TIMEOUT, check=False)
+    assert proc.returncode == 0, proc.stderr
+    first, last, middle = map(float, proc.stdout.split())
+    assert first == 0.0 and last == pytest.approx(DURATION) and abs(middle - 0.01) < 2e-3
+
+
+def test_every_series_is_compressed_and_chunked_along_time(path, dataset):
+    """A short run stores far less than its chunks' room (issue 21: uncompressed
+    4096-row chunks made any short run 1.36 MB)."""
+    stored = room = 0
+    with h5py.File(path, "r") as f:
+        for name in dataset.variables:
+            if name in COORDS:
+                continue
+            var = f[name]
+            assert var.compression == "gzip" and var.shuffle, name
+            assert var.chunks[1:] == var.shape[1:], name
+            chunks = -(-var.shape[0] // var.chunks[0])
+            room += chunks * int(np.prod(var.chunks)) * var.dtype.itemsize
+            stored += var.id.get_storage_size()
+    assert stored < room / 10, (stored, room)
 
 
 # --- GNU Octave ----------------------------------------------------------------------
@@ -351,8 +392,15 @@ def test_cf_compliance_checker_reports_no_high_priority_failure(tmp_path, path):
                           text=True, timeout=TIMEOUT, check=False)
     assert "exceptions occurred" not in proc.stdout + proc.stderr, proc.stderr
     result = json.loads(report.read_text())[f"cf:{version}"]
-    failed = [(r["name"], r["msgs"]) for r in result["high_priorities"]
-              if r["value"][0] < r["value"][1]]
-    assert not failed
-    assert proc.returncode == 0, proc.stdout + proc.stderr
+    failed = {(r["name"], m) for r in result["high_priorities"] if r["value"][0] < r["value"][1]
+              for m in r["msgs"]}
+    # The checker takes a variable *named* time for a CF time coordinate (its §5.1 wants
+    # standard_name "time", which CF ties to "<unit> since <date>" units); CF itself
+    # identifies a time coordinate by its units, and mtbsim's time is elapsed seconds
+    # ("s", issue 21). That one finding is the price of xarray reading seconds.
+    heuristic = ("§5.1 Independent Latitude, Longitude, Vertical, and Time Axes",
+                 "Coordinate variable 'time' should have standard_name='time', found: 'None'")
+    assert failed <= {heuristic}, failed - {heuristic}
+    for section in ("medium_priorities", "low_priorities"):
+        assert not [r["name"] for r in result[section] if r["value"][0] < r["value"][1]]
     assert result["scored_points"] > 100

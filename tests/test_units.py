@@ -72,3 +72,22 @@ def test_units_reach_the_records():
     assert sc.arm.motor.speed_constant == pytest.approx(121 / 60)
     with pytest.raises(ConfigError, match=r"^swimmer\.tail_rate: expected an angular rate"):
         load_scenario("msr1-wall", **{"swimmer.tail_rate": "2 g"})
+
+
+@pytest.mark.parametrize("dimension", sorted(DIMENSIONS))
+def test_the_udunits_spelling_means_the_same_unit_to_udunits(dimension):
+    """Study tables write units as result.nc does (UDUNITS: ``A m2``, not pint's
+    ``A m^2``, issue 21); UDUNITS itself (cf_units, from the test extra's
+    compliance-checker) reads each with pint's factor to the SI base units."""
+    import cf_units
+
+    from mtbsim.model.units import _registry, udunits
+
+    pint_unit = DIMENSIONS[dimension].unit
+    spelled = udunits(pint_unit)
+    assert not set(spelled) & set("^*/·"), spelled
+    base = (1.0 * _registry().Unit(pint_unit)).to_base_units()
+    base_unit = "1" if base.dimensionless else udunits(f"{base.units:~C}")
+    factor = cf_units.Unit(spelled).convert(1.0, cf_units.Unit(base_unit))
+    assert factor == pytest.approx(base.magnitude, rel=1e-12), (spelled, base)
+    assert to_si(f"3 {spelled}", dimension) == pytest.approx(3.0, rel=1e-15)

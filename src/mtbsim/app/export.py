@@ -1,13 +1,17 @@
 """Export a saved result's time series with their units: CSV, MATLAB .mat, Parquet.
 
-- ``csv``: one column per component (``swimmer_position_x``), the unit in the header
-  (``swimmer_position_x [m]``), full float64 precision.
+- ``csv``: one column per component, named ``<series>[_<component>] [<unit>]``
+  (``swimmer_position_x [m]``, the unit in UDUNITS spelling as in ``result.nc``), full
+  float64 precision.
 - ``mat`` (scipy.io, MATLAB 5 format): one variable per series (``time`` is n x 1,
   ``swimmer_position`` n x 3, ...), a struct ``units`` with the unit of each series, a
   struct ``components`` with the column labels of each series (``"x,y,z"``), a struct
   ``descriptions`` and the resolved scenario as ``scenario_toml``.
-- ``parquet`` (pyarrow): one column per component, each field carrying ``units`` and
-  ``long_name`` metadata, the scenario TOML in the schema metadata.
+- ``parquet`` (pyarrow): the same columns under the same names as the CSV (so
+  ``pandas.read_parquet`` and ``pandas.read_csv`` give the same frame, units in the
+  names), each field also carrying ``units`` and ``long_name`` in its metadata
+  (``pyarrow.parquet.read_schema(path).field("time [s]").metadata[b"units"]``), the
+  scenario TOML and the run's attributes in the schema metadata.
 """
 
 from pathlib import Path
@@ -25,6 +29,11 @@ class Column:
     def __init__(self, name: str, unit: str, data: np.ndarray):
         self.name, self.unit, self.data = name, unit, data
 
+    @property
+    def header(self) -> str:
+        """The column's name in a table file, its unit in it: ``time [s]``."""
+        return f"{self.name} [{self.unit}]"
+
 
 def _series(dataset) -> list[tuple[str, np.ndarray, str, str, list[str]]]:
     """(name, values, units, long name, component labels) of every time series."""
@@ -33,8 +42,7 @@ def _series(dataset) -> list[tuple[str, np.ndarray, str, str, list[str]]]:
     for name in names:
         var = dataset[name]
         labels = [str(x) for x in dataset[var.dims[1]].values] if var.ndim == 2 else []
-        # CF's time unit "s since <nominal epoch>" is elapsed seconds here: "s"
-        units = str(var.attrs.get("units", "")).split(" since ")[0]
+        units = str(var.attrs.get("units", ""))
         out.append((name, var.values, units, str(var.attrs.get("long_name", "")), labels))
     return out
 
@@ -55,7 +63,7 @@ def columns(dataset) -> list[Column]:
 
 def _csv(dataset, path: Path) -> None:
     cols = columns(dataset)
-    header = ",".join(f"{c.name} [{c.unit}]" for c in cols)
+    header = ",".join(c.header for c in cols)
     table = np.column_stack([c.data.astype(float) for c in cols])
     np.savetxt(path, table, fmt="%.17g", delimiter=",", header=header, comments="")
 
@@ -84,7 +92,7 @@ def _parquet(dataset, path: Path) -> None:
     fields, arrays = [], []
     for c in columns(dataset):
         base = next(n for n in long_names if c.name == n or c.name.startswith(n + "_"))
-        fields.append(pa.field(c.name, pa.from_numpy_dtype(c.data.dtype),
+        fields.append(pa.field(c.header, pa.from_numpy_dtype(c.data.dtype),
                                metadata={"units": c.unit, "long_name": long_names[base]}))
         arrays.append(pa.array(c.data))
     meta = {k: str(v) for k, v in dataset.attrs.items()}

@@ -12,8 +12,11 @@ netcdf package), as well as xarray and h5py:
 - every text attribute is NC_CHAR (UTF-8), every integer attribute a 32-bit integer
   when it fits (else 64-bit), every real one a double: no NC_STRING attribute, which
   Octave's ``ncreadatt`` and ``ncinfo`` cannot read;
-- ``units`` in UDUNITS spelling, ``long_name`` on every variable; ``time`` is a CF time
-  coordinate (``s since`` a nominal date, ``standard_name``, ``axis``, ``calendar``);
+- ``units`` in UDUNITS spelling, ``long_name`` on every variable; ``time`` holds the
+  simulated time from the start of the run in plain ``s`` (no ``since`` reference
+  date, so that xarray opens it as seconds, not dates, and needs no cftime);
+- every series zlib-compressed (level :data:`COMPRESSION_LEVEL`, byte shuffle) in
+  chunks of up to :data:`CHUNK_ROWS` rows;
 - a series whose columns have different units (``Series.units`` a tuple, e.g. the joint
   coordinates ``d1, d2, theta3`` in m, m, rad) is stored as one variable per column,
   ``<series>_<label>`` (``joint_position_theta3``), since a CF variable has one unit;
@@ -36,24 +39,25 @@ from mtbsim.simulate.runs import COORDS, TIME, Series
 CONVENTIONS = "CF-1.11"
 
 CHUNK_ROWS = 4096
-"""Rows per HDF5 chunk along ``time``."""
+"""Rows per HDF5 chunk along ``time`` (32 KiB of one double column before compression;
+a file written from memory with fewer rows has one chunk of that many rows)."""
 
 LABEL_NAMES = {"xyz": "Cartesian component (lab frame)",
                "wxyz": "unit-quaternion component",
                "joint": "arm joint"}
 """``long_name`` of the label variables of the component dimensions."""
 
-EPOCH = "1970-01-01 00:00:00"
-"""Nominal reference date of the time coordinate: the run starts at this instant."""
+COMPRESSION_LEVEL = 4
+"""zlib (deflate) level of every series: every netCDF-4 client reads it."""
 
-TIME_ATTRS = {"units": f"s since {EPOCH}", "standard_name": "time", "axis": "T",
-              "calendar": "standard", "units_metadata": "leap_seconds: none",
-              "comment": f"simulated time from the start of the run in s; the reference "
-                         f"date {EPOCH} is nominal (CF requires one)"}
-"""CF attributes of the time coordinate. CF (section 4.4) identifies a time coordinate
-by ``<unit> since <date>``; the values are the seconds from the start of the run, so a
-client that converts them to dates (xarray without ``decode_times=False``) gets dates
-from the nominal epoch."""
+TIME_ATTRS = {"units": "s", "long_name": "simulated time",
+              "comment": "elapsed simulated time from the start of the run; not a date "
+                         "(no reference date: CF calls a coordinate a time coordinate "
+                         "only with units <unit> since <date>)"}
+"""Attributes of the time coordinate. Its values are elapsed seconds, so its units are
+plain ``s`` (UDUNITS) and it carries neither ``standard_name = "time"`` nor ``axis =
+"T"``, which CF ties to a reference date: xarray, netCDF4 and every netCDF-C client
+read it as seconds, and ``ds.sel(time=0.5, method="nearest")`` works."""
 
 
 class Variable(NamedTuple):
@@ -140,9 +144,9 @@ def _labels(dim: str) -> np.ndarray:
     return chars
 
 
-def _create(f: h5netcdf.File, layout: list[Variable], attrs: dict) -> dict:
-    """Dimensions, label variables and empty series variables of ``layout``; returns
-    the series variables by name."""
+def _create(f: h5netcdf.File, layout: list[Variable], attrs: dict, rows: int) -> dict:
+    """Dimensions, label variables and empty series variables of ``layout`` (chunks of
+    ``rows`` rows); returns the series variables by name."""
     dims = sorted({d for v in layout for d in v.dims} - {"time"})
     f.dimensions = {"time": None, **{d: len(COORDS[d]) for d in dims}}
     for d in dims:
@@ -156,17 +160,21 @@ def _create(f: h5netcdf.File, layout: list[Variable], attrs: dict) -> dict:
     out = {}
     for v in layout:
         shape = tuple(len(COORDS[d]) for d in v.dims[1:])
-        nv = f.create_variable(v.name, v.dims, dtype=v.dtype, chunks=(CHUNK_ROWS, *shape))
+        nv = f.create_variable(v.name, v.dims, dtype=v.dtype, chunks=(rows, *shape),
+                               compression="gzip", compression_opts=COMPRESSION_LEVEL,
+                               shuffle=True)
         nv.attrs.update({k: netcdf_attribute(a) for k, a in v.attrs.items()})
         out[v.name] = nv
     f.attrs.update({k: netcdf_attribute(a) for k, a in attrs.items()})
     return out
 
 
-def _write(path: Path, layout: list[Variable], chunks, attrs: dict) -> None:
-    """Write ``layout`` to ``path``, appending each chunk (``{series: rows}``) in turn."""
+def _write(path: Path, layout: list[Variable], chunks, attrs: dict,
+           rows: int = CHUNK_ROWS) -> None:
+    """Write ``layout`` to ``path``, appending each chunk (``{series: rows}``) in turn,
+    in HDF5 chunks of ``rows`` rows."""
     with h5netcdf.File(path, "w") as f:
-        out = _create(f, layout, attrs)
+        out = _create(f, layout, attrs, rows)
         n = 0
         for chunk in chunks:
             rows = len(chunk[TIME.name])
@@ -215,7 +223,8 @@ def write_dataset(dataset, path: Path) -> None:
     layout = [Variable(n, dataset[n].dims, dataset[n].dtype, dict(dataset[n].attrs), n,
                        None) for n in names]
     chunk = {n: dataset[n].values for n in names}
-    _write(Path(path), layout, [chunk], dict(dataset.attrs))
+    rows = min(CHUNK_ROWS, max(dataset.sizes["time"], 1))
+    _write(Path(path), layout, [chunk], dict(dataset.attrs), rows)
 
 
 def read_series(path: Path) -> dict[str, np.ndarray]:

@@ -209,3 +209,27 @@ def to_si(value, dimension: str) -> float:
         if abs(10.0**k - factor) <= 4e-16 * factor:
             return float(Decimal(match.group(1)).scaleb(k))
     return number * factor
+
+
+def udunits(unit: str) -> str:
+    """A pint unit expression of :data:`DIMENSIONS` in UDUNITS spelling, as CF and
+    ``result.nc`` write units: ``"A*m**2"`` -> ``"A m2"``, ``"N*s/m"`` -> ``"N s m-1"``,
+    ``"turn/s/V"`` -> ``"turn s-1 V-1"``, ``"dimensionless"`` -> ``"1"``.
+
+    Parameters
+    ----------
+    unit : str
+        Factors joined by ``*`` and ``/`` with integer powers ``**n``.
+    """
+    if unit == "dimensionless":
+        return "1"
+    times = re.compile(r"(?<!\*)\*(?!\*)")  # "*", not "**"
+    numerator, *denominators = unit.split("/")
+    factors = [(f, 1) for f in times.split(numerator)]
+    factors += [(f, -1) for d in denominators for f in times.split(d)]
+    out = []
+    for factor, sign in factors:
+        name, _, power = factor.partition("**")
+        exponent = sign * int(power or 1)
+        out.append(name if exponent == 1 else f"{name}{exponent}")
+    return " ".join(out)

@@ -26,9 +26,10 @@ BOOK_COLUMNS = ("run_id", "status", "wall_time_s", "cpu_time_s", "error", "worke
 
 
 def metric_unit(name: str) -> str:
-    """The SI unit in a metric's name (``heading_error_rms_rad`` -> ``rad``)."""
+    """The SI unit in a metric's name (``heading_error_rms_rad`` -> ``rad``), in UDUNITS
+    spelling (``rad s-1``) as in ``result.nc``."""
     base = name.split(".")[0]
-    for suffix, unit in (("_m_s", "m/s"), ("_rad_s", "rad/s"), ("_rad", "rad"),
+    for suffix, unit in (("_m_s", "m s-1"), ("_rad_s", "rad s-1"), ("_rad", "rad"),
                          ("_m", "m"), ("_s", "s"), ("_J", "J"), ("_A", "A"), ("_V", "V")):
         if base.endswith(suffix):
             return unit
