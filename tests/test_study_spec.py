@@ -182,3 +182,15 @@ def test_every_dimension_of_a_scenario_has_its_si_unit():
 
     found = set(dimensions(Scenario.model_json_schema()))
     assert found and found <= set(SI_UNITS), found - set(SI_UNITS)
+
+
+def test_the_runs_table_writes_units_in_udunits_spelling_as_result_nc():
+    """``A m2`` and ``rad s-1`` as in result.nc, not pint's ``A m^2`` (issue 21)."""
+    from mtbsim.app.config import load_scenario
+    from mtbsim.app.studies.spec import key_unit
+    from mtbsim.app.studies.store import metric_unit
+
+    scenario = load_scenario("paper-i")
+    assert key_unit(scenario, "swimmer.magnetic_moment") == "A m2"
+    assert key_unit(scenario, "swimmer.tail_rate") == "rad s-1"
+    assert metric_unit("swimmer_speed_mean_m_s") == "m s-1"

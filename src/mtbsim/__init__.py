@@ -22,9 +22,11 @@ from mtbsim._kernel_cache import use_kernel_cache
 
 use_kernel_cache(__version__)  # before any kernel is defined
 
-# load the (light) subpackage mtbsim.simulate first: importing it later would rebind
-# the name ``mtbsim.simulate`` from the function below to the subpackage
+# load the (light) subpackage mtbsim.simulate first, then unbind its name here, so that
+# ``mtbsim.simulate`` is the function mtbsim.app.api.simulate itself (``__getattr__``);
+# importing the subpackage later would bind the name to it
 importlib.import_module("mtbsim.simulate")
+globals().pop("simulate")
 
 _EXPORTS = {
     "ConfigError": "mtbsim.app.config", "load_scenario": "mtbsim.app.config",
@@ -32,7 +34,7 @@ _EXPORTS = {
     "OutputError": "mtbsim.app.result",
     "Plant": "mtbsim.app.plant",
     "run_study": "mtbsim.app.studies",  # brings in dask: only on first use
-    "simulate_many": "mtbsim.app.api",
+    "simulate": "mtbsim.app.api", "simulate_many": "mtbsim.app.api",
     "SimulationError": "mtbsim.simulate.runs",
 }
 
@@ -42,16 +44,11 @@ __all__ = [
 ]
 
 
-def simulate(scenario, stream_to=None, progress=None, controller=None):
-    """Run a scenario and return its result: :func:`mtbsim.app.api.simulate`."""
-    from mtbsim.app.api import simulate as run
-
-    return run(scenario, stream_to=stream_to, progress=progress, controller=controller)
-
-
 def __getattr__(name: str):
     if name in _EXPORTS:
-        return getattr(importlib.import_module(_EXPORTS[name]), name)
+        value = getattr(importlib.import_module(_EXPORTS[name]), name)
+        globals()[name] = value  # once: later lookups find it here
+        return value
     raise AttributeError(f"module 'mtbsim' has no attribute {name!r}")
 
 

@@ -24,6 +24,10 @@ the camera's noise of a scenario that has them).
 ``import mtbsim`` alone does not load Gymnasium; this module does.
 """
 
+from mtbsim.app.extras import require
+
+require("gym", "mtbsim.gym")
+
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces

@@ -12,7 +12,7 @@ Three panels, redrawn per frame on one matplotlib figure (Agg, no pyplot):
 - the magnet's footprint (mm): the cuboid seen from above at its yaw, the swimmer's
   path and position (closed loop, or a fixed magnet); otherwise a compass of the field.
 
-mp4 is written through imageio-ffmpeg (H.264), GIF through Pillow.
+mp4 is written through imageio-ffmpeg (H.264; the ``animate`` extra), GIF through Pillow.
 """
 
 from pathlib import Path
@@ -22,6 +22,7 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Ellipse, Polygon
 
 from mtbsim.app.config import ConfigError
+from mtbsim.app.extras import require
 from mtbsim.app.saved import atomic, load_result, output_path
 
 UM, MM = 1e6, 1e3
@@ -261,6 +262,8 @@ def animate(directory, out=None, speed: float = 1.0, fps: int = 25,
         raise ConfigError("--speed must be positive and --fps at least 1")
     result = load_result(directory)
     path = output_path(out, Path(directory) / "animation.mp4", (".mp4", ".gif"), force)
+    if path.suffix.lower() == ".mp4":
+        require("animate", "mtbsim animate to .mp4 (a .gif needs no extra)")
     with atomic(path) as tmp:
         frames = render(result, tmp, speed=speed, fps=fps)
     return f"{frames} frames ({frames / fps:.3g} s at {fps} fps) -> {path}"

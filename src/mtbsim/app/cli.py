@@ -372,11 +372,13 @@ def run_errors() -> tuple[type[Exception], ...]:
     bad input, an output that cannot be written, a run that failed, a user
     controller's bad command, a file-system error."""
     from mtbsim.app.config import ConfigError
+    from mtbsim.app.extras import MissingExtraError
     from mtbsim.app.result import OutputError
     from mtbsim.control.commands import CommandError
     from mtbsim.simulate.runs import SimulationError
 
-    return ConfigError, OutputError, SimulationError, CommandError, OSError
+    return (ConfigError, OutputError, SimulationError, CommandError, MissingExtraError,
+            OSError)
 
 
 def _execute(scenarios, targets, figures: bool, force: bool, jobs: int, stop,
@@ -619,8 +621,8 @@ def _sweep(args) -> None:
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``mtbsim`` command; returns the exit status.
 
-    Exit status: 0 done; 2 bad input, an output that cannot be written, or a failed
-    run (one line each on stderr); for ``run``, 128 + the signal number (130 Ctrl-C,
+    Exit status: 0 done; 2 bad input, an output that cannot be written, a failed run or
+    a missing extra (one line each on stderr); for ``run``, 128 + the signal number (130 Ctrl-C,
     143 SIGTERM) when interrupted, after removing the unfinished results.
     """
     args = _parser().parse_args(argv)
@@ -629,6 +631,14 @@ def main(argv: list[str] | None = None) -> int:
         return _command(args, stop)
     except run_errors() as exc:
         print(f"mtbsim: error: {_message(exc)}", file=sys.stderr)
+    except ModuleNotFoundError as exc:
+        from mtbsim.app.extras import extra_of
+
+        extra = extra_of(exc)
+        if extra is None:
+            raise
+        print(f"mtbsim: error: mtbsim {args.command} needs {exc.name}, which this install "
+              f'lacks: pip install "mtbsim[{extra}]"', file=sys.stderr)
     except _RunsFailed as exc:
         for line in exc.args[0]:
             print(f"mtbsim: error: {line}", file=sys.stderr)

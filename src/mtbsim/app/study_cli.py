@@ -15,7 +15,9 @@ def add_study_commands(sub) -> None:
                           ("tune", "tune gains of a study file (optuna, NSGA-II) on a "
                                    "Dask cluster")):
         p = sub.add_parser(command, help=text)
-        p.add_argument("study", metavar="STUDY.toml", type=Path)
+        p.add_argument("study", metavar="STUDY", type=Path,
+                       help="a study file, or the name of a packaged study "
+                            "(paper-i-sobol, paper-i-morris, paper-i-moment-mc, paper-i-tune)")
         p.add_argument("--out", type=Path, help="output folder (default: results/<name>)")
         p.add_argument("--scheduler", metavar="ADDRESS",
                        help="a running Dask scheduler, tcp://HOST:PORT (default: a local "

@@ -1,8 +1,24 @@
 """Studies at scale on dask.distributed: study files, designs, the engine, analysis and
-gain tuning (see ``docs/studies.md``)."""
+gain tuning (see ``docs/studies.md``).
 
-from mtbsim.app.studies.engine import StudyResult, run_study
-from mtbsim.app.studies.spec import Study, load_study, parse_study
-from mtbsim.app.studies.store import read_runs
+The engine needs the ``studies`` extra (dask, SALib, optuna); the study files and the
+runs table (:mod:`.spec`, :mod:`.store`, which ``mtbsim sweep`` uses) do not, so the
+names below are imported on first use, after :func:`mtbsim.app.extras.require`.
+"""
 
-__all__ = ["Study", "StudyResult", "load_study", "parse_study", "read_runs", "run_study"]
+import importlib
+
+from mtbsim.app.extras import require
+
+_EXPORTS = {"Study": "spec", "load_study": "spec", "parse_study": "spec",
+            "read_runs": "store", "StudyResult": "engine", "run_study": "engine"}
+
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name: str):
+    if name not in _EXPORTS:
+        raise AttributeError(f"module 'mtbsim.app.studies' has no attribute {name!r}")
+    if _EXPORTS[name] == "engine":
+        require("studies", "studies (mtbsim study, mtbsim tune, mtbsim.run_study)")
+    return getattr(importlib.import_module(f"mtbsim.app.studies.{_EXPORTS[name]}"), name)

@@ -26,7 +26,7 @@ from pydantic import BaseModel
 
 from mtbsim.app.config import ConfigError, load_scenario
 from mtbsim.model.scenario import Scenario
-from mtbsim.model.units import DIMENSIONS, to_si
+from mtbsim.model.units import DIMENSIONS, to_si, udunits
 
 DESIGNS = ("grid", "random", "lhs", "sobol", "morris")
 """Design kinds: full factorial, Monte Carlo, Latin hypercube, Saltelli (Sobol), Morris."""
@@ -34,8 +34,9 @@ DESIGNS = ("grid", "random", "lhs", "sobol", "morris")
 DISTRIBUTIONS = ("uniform", "loguniform", "normal", "lognormal", "truncnormal")
 """Distributions of a varied input."""
 
-SI_UNITS = {name: dimension.symbol for name, dimension in DIMENSIONS.items()}
-"""The SI unit written for each dimension of :mod:`mtbsim.model.units`."""
+SI_UNITS = {name: udunits(dimension.unit) for name, dimension in DIMENSIONS.items()}
+"""The SI unit written for each dimension of :mod:`mtbsim.model.units`, in UDUNITS
+spelling (``A m2``, ``rad s-1``) as in ``result.nc``."""
 
 _TOP_KEYS = {"name", "description", "scenario", "metrics", "overrides", "design", "inputs",
              "output", "run", "uncertainty", "tune"}
@@ -415,11 +416,24 @@ def parse_study(tree: dict, *, name: str = "study", base_dir: Path | None = None
         tune=_tune(tree["tune"]) if "tune" in tree else None, base=base, source=source)
 
 
+PACKAGED = Path(__file__).resolve().parents[2] / "studies"
+"""The named studies that ship with mtbsim (``mtbsim study paper-i-sobol``)."""
+
+
+def study_names() -> list[str]:
+    """The names of the packaged studies (:data:`PACKAGED`)."""
+    return sorted(p.stem for p in PACKAGED.glob("*.toml"))
+
+
 def load_study(path: str | Path, *, with_scenario: bool = True) -> Study:
-    """Read and validate a study file (TOML); see :func:`parse_study`."""
+    """Read and validate a study file (TOML), or a packaged study given by its name
+    (:func:`study_names`, when no such file exists); see :func:`parse_study`."""
     path = Path(path)
+    if not path.is_file() and path.name == str(path) and path.stem in study_names():
+        path = PACKAGED / f"{path.stem}.toml"
     if not path.is_file():
-        raise ConfigError(f"study file not found: {path}")
+        raise ConfigError(f"study file not found: {path} (packaged studies: "
+                          f"{', '.join(study_names())})")
     text = path.read_text(encoding="utf-8")
     try:
         tree = tomllib.loads(text)
