@@ -4,25 +4,41 @@
   the cell's observed yaw once per controller period; the arm keeps the magnet over
   the cell (the paper's x/y PID) and the yaw cascade's inner loops track the yaw.
 
-Spaces (SI): the action is ``[Δψ]``, rad, in ``[-π/2, π/2]`` (magnet yaw minus the
-cell's yaw); the observation is ``[e_θ, θ_sw, θ_3 − θ_sw, θ̇_3, I_3, θ_ref]`` (rad,
-rad, rad, rad/s, A, rad), float64, the angles wrapped to ``[-π, π]``, the yaw rate and
-current within their physical bounds (twice the no-load speed ``V/G_b`` and twice
-``V/R``: the supply plus the back-EMF at no-load speed). The reward of each period is
-``-[(w_θ e_θ² + w_p |e_xy|²) T + w_E E]`` with the weights of ``control.reward``
-(:class:`mtbsim.model.arm_params.Reward`). An episode ends (``terminated``) when the
-cell leaves the camera's field of view, and is ``truncated`` at the scenario's
-duration. Seeding only through ``reset(seed=...)`` (it seeds the thermal noise and
-the camera's noise of a scenario that has them).
+Spaces (SI, float32): the action is ``[Δψ]``, rad, in ``[-π/2, π/2]`` (magnet yaw minus
+the cell's yaw); the observation is ``[e_θ, θ_sw, θ_3 − θ_sw, θ̇_3, I_3, θ_ref]`` (rad,
+rad, rad, rad/s, A, rad), the angles wrapped to ``[-π, π]``, the yaw rate and current
+within their physical bounds (twice the no-load speed ``V/G_b`` and twice ``V/R``:
+the supply plus the back-EMF at no-load speed). The entries are not normalised: their
+typical magnitudes are in :attr:`SteerEnv.observation_scale` (divide by it for
+entries of order one, e.g. with ``gymnasium.wrappers.TransformObservation``). The
+reward of each period is ``-[(w_θ e_θ² + w_p |e_xy|²) T + w_E max(E, 0)]`` with the
+weights of ``control.reward`` (:class:`mtbsim.model.arm_params.Reward`): the energy
+term is clipped at zero, so the reward never turns positive while a motor
+regenerates. An episode ends (``terminated``) when the cell leaves the camera's field
+of view, and is ``truncated`` at the scenario's duration.
+
+``reset(seed=...)`` seeds everything random: the cell's initial yaw, drawn uniformly
+within ``±yaw_spread`` (default π/6) of the scenario's, and the thermal noise (on in
+Steer-v0 by default) and the camera's noise of a scenario that has them; a seeded
+rollout of the same actions is bit-identical.
 
 - ``mtbsim/PathFollow-v0``: the same action on a path (default: the ``path-square``
   preset, seen through its camera with a Kalman filter, thermal noise on); the
-  observation's last entry is the estimated cross-track distance instead of the
-  reference, the reward penalises the true cross-track distance, and the episode
-  ends when the path is complete or the cell is lost.
+  observation's last entry is the estimated cross-track distance (m; scale: the
+  guidance's look-ahead distance) instead of the reference, the reward penalises the
+  true cross-track distance, and the episode ends when the path is complete or the
+  cell is lost.
 
-``import mtbsim`` alone does not load Gymnasium; this module does.
+Both take ``render_mode`` (None only: they draw nothing; ``mtbsim animate`` draws a
+saved run) and pickle as a fresh environment of the same arguments (what vector
+environments in spawned processes need; call ``reset`` after unpickling). The first
+environment of a fresh install compiles the closed-loop kernels (minutes): a warning
+through :mod:`logging` (logger ``mtbsim``) says so.
+
+``import mtbsim`` alone does not load Gymnasium; this module does (the ``gym`` extra).
 """
+
+import logging
 
 from mtbsim.app.extras import require
 
@@ -47,24 +63,56 @@ class SteerEnv(gym.Env):
     scenario : str or Path
         A closed-loop preset or TOML file (default: ``"paper-i"``).
     overrides : dict, optional
-        Dotted scenario keys, e.g. ``{"simulation.duration": 1.0}``.
+        Dotted scenario keys, e.g. ``{"simulation.duration": 1.0}``; on top of
+        :attr:`default_overrides`.
+    render_mode : None
+        Gymnasium's argument; these environments draw nothing.
+    yaw_spread : float
+        Half-width of the uniform draw of the cell's initial yaw around the
+        scenario's at each ``reset``, rad (0: always the scenario's).
+
+    Attributes
+    ----------
+    observation_scale : numpy.ndarray
+        Typical magnitude of each observation entry, in its unit (estimates: heading
+        error 0.1 rad, the angles π, the magnet's lead 0.5 rad, its yaw rate 1 rad/s,
+        the yaw motor's current 10 A; PathFollow's cross-track entry: the look-ahead
+        distance, m).
     """
 
-    metadata = {"render_modes": ()}  # noqa: RUF012 (Gymnasium's class attribute)
+    metadata = {"render_modes": []}  # noqa: RUF012 (Gymnasium's class attribute)
+    default_overrides = {"noise.thermal": True}  # noqa: RUF012
+    """Steer-v0 on paper-i with thermal noise, so that seeds differ."""
 
-    def __init__(self, scenario="paper-i", overrides: dict | None = None):
-        overrides = {**(overrides or {}), "control.kind": "python",
+    def __init__(self, scenario="paper-i", overrides: dict | None = None,
+                 render_mode: str | None = None, yaw_spread: float = np.pi / 6):
+        if render_mode is not None:
+            raise ValueError(f"render_mode {render_mode!r}: this environment draws "
+                             "nothing (render_mode=None); mtbsim animate draws saved runs")
+        if not 0.0 <= yaw_spread <= np.pi:
+            raise ValueError(f"yaw_spread {yaw_spread!r}: expected 0 to pi rad")
+        self._arguments = (scenario, overrides, render_mode, yaw_spread)
+        self.render_mode = render_mode
+        self.yaw_spread = float(yaw_spread)
+        overrides = {**self.default_overrides, **(overrides or {}), "control.kind": "python",
                      "control.command": "magnet"}
         self.scenario = load_scenario(scenario, **overrides)
+        _warn_if_cold()
         self.plant = Plant(self.scenario)
         self.reward_weights = self.scenario.control.reward
-        self.action_space = spaces.Box(-np.pi / 2, np.pi / 2, shape=(1,), dtype=np.float64)
+        bound = np.full(1, np.pi / 2, dtype=np.float32)
+        self.action_space = spaces.Box(-bound, bound, dtype=np.float32)
         c, motor = self.scenario.control, self.scenario.arm.motor
         rate = 2.0 * c.supply_voltage / (motor.back_emf_constant * motor.gear_ratio)
         current = 2.0 * c.supply_voltage / motor.resistance
-        high = np.array([np.pi, np.pi, np.pi, rate, current, np.pi])
-        self.observation_space = spaces.Box(-high, high, dtype=np.float64)
+        high = np.array([np.pi, np.pi, np.pi, rate, current, np.pi], dtype=np.float32)
+        self.observation_space = spaces.Box(-high, high, dtype=np.float32)
+        self.observation_scale = np.array([0.1, np.pi, 0.5, 1.0, 10.0, np.pi])
         self._obs = None
+
+    def __reduce__(self):
+        """Pickle as the arguments: unpickling builds a fresh environment."""
+        return type(self), self._arguments
 
     def _vector(self, obs: dict) -> np.ndarray:
         yaw, ref = obs["swimmer_yaw"], obs["heading_reference"]
@@ -72,11 +120,19 @@ class SteerEnv(gym.Env):
         wrapped = (angles + np.pi) % (2.0 * np.pi) - np.pi
         vec = np.array([wrapped[0], wrapped[1], wrapped[2], obs["joint_velocity"][2],
                         obs["motor_current"][2], wrapped[3]])
-        return np.clip(vec, self.observation_space.low, self.observation_space.high)
+        return self._clip(vec)
+
+    def _clip(self, vec: np.ndarray) -> np.ndarray:
+        space = self.observation_space
+        return np.clip(vec.astype(np.float32), space.low, space.high)
 
     def reset(self, *, seed=None, options=None):
         super().reset(seed=seed)
-        self._obs = self.plant.reset(seed=seed)
+        initial = self.scenario.initial
+        yaw = initial.yaw + self.np_random.uniform(-self.yaw_spread, self.yaw_spread)
+        self.plant.scenario = self.scenario.model_copy(
+            update={"initial": initial.model_copy(update={"yaw": float(yaw)})})
+        self._obs = self.plant.reset(seed=int(self.np_random.integers(2**31 - 1)))
         return self._vector(self._obs), {"time": self._obs["time"]}
 
     def step(self, action):
@@ -86,17 +142,17 @@ class SteerEnv(gym.Env):
         delta = float(np.clip(action[0], -np.pi / 2, np.pi / 2))
         pos, yaw = self._obs["swimmer_position"], self._obs["swimmer_yaw"]
         self._obs, info = self.plant.step([pos[0], pos[1], yaw + delta])
-        terminated = self._terminated()
-        truncated = self.plant.done and not terminated
-        return self._vector(self._obs), -self._cost(self._obs, info), terminated, \
-            truncated, info
+        terminated = bool(self._terminated())
+        truncated = bool(self.plant.done) and not terminated
+        reward = -float(self._cost(self._obs, info))
+        return self._vector(self._obs), reward, terminated, truncated, info
 
     def _cost(self, obs: dict, info: dict) -> float:
         w = self.reward_weights
         e_theta = obs["heading_reference"] - obs["swimmer_yaw"]
         e_xy = obs["swimmer_position"][:2] - obs["magnet_pose"][:2]
         return (w.heading * e_theta**2 + w.position * float(e_xy @ e_xy)) \
-            * self.plant.period + w.energy * info["energy_J"]
+            * self.plant.period + w.energy * max(info["energy_J"], 0.0)
 
     def _terminated(self) -> bool:
         return self.plant.lost
@@ -117,31 +173,45 @@ class PathFollowEnv(SteerEnv):
     the scenario's duration.
     """
 
-    def __init__(self, scenario="path-square", overrides: dict | None = None):
-        super().__init__(scenario, overrides)
+    default_overrides = {}  # noqa: RUF012  (path-square has its noise)
+
+    def __init__(self, scenario="path-square", overrides: dict | None = None,
+                 render_mode: str | None = None, yaw_spread: float = np.pi / 6):
+        super().__init__(scenario, overrides, render_mode, yaw_spread)
         from mtbsim.model.guidance_params import PathReference
 
         if not isinstance(self.scenario.control.reference, PathReference):
             raise ValueError("control.reference.kind: PathFollow-v0 needs a path "
                              f"reference, got {self.scenario.control.reference.kind!r}")
         high = self.observation_space.high.copy()
-        high[5] = 10.0 * self.scenario.control.reference.look_ahead + 1e-3
-        self.observation_space = spaces.Box(-high, high, dtype=np.float64)
+        look_ahead = self.scenario.control.reference.look_ahead
+        high[5] = np.float32(10.0 * look_ahead + 1e-3)
+        self.observation_space = spaces.Box(-high, high, dtype=np.float32)
+        self.observation_scale[5] = look_ahead
 
     def _vector(self, obs: dict) -> np.ndarray:
         vec = super()._vector(obs)
         vec[5] = self.plant.RS.guide[G_CROSS]  # the guidance's, on the estimate
-        return np.clip(vec, self.observation_space.low, self.observation_space.high)
+        return self._clip(vec)
 
     def _cost(self, obs: dict, info: dict) -> float:
         w = self.reward_weights
         e_los = obs["heading_reference"] - obs["swimmer_yaw"]
         e_ct = self.plant.RS.monitor[G_CROSS]  # the truth's
         return (w.heading * e_los**2 + w.position * e_ct**2) * self.plant.period \
-            + w.energy * info["energy_J"]
+            + w.energy * max(info["energy_J"], 0.0)
 
     def _terminated(self) -> bool:
         return self.plant.lost or self.plant.RS.acc[8] >= 0.0  # lost or path complete
+
+
+def _warn_if_cold() -> None:
+    """Warn (logging) when the closed-loop kernels are not yet in numba's cache."""
+    from mtbsim.app.progress import cold_cache_notice
+
+    notice = cold_cache_notice(["closed-loop"])
+    if notice is not None:
+        logging.getLogger("mtbsim").warning(notice)
 
 
 gym.register(id="mtbsim/Steer-v0", entry_point="mtbsim.gym:SteerEnv")
