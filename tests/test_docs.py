@@ -24,13 +24,19 @@ def _blocks(path: Path, language: str = "") -> list[str]:
     return re.findall(rf"^```{language}\n(.*?)^```", path.read_text(), re.S | re.M)
 
 
-def _commands() -> list[list[str]]:
+def _command_blocks() -> list[list[list[str]]]:
+    """The ``mtbsim`` commands of each README code block (argv without ``mtbsim``)."""
     out = []
     for block in _blocks(ROOT / "README.md"):
-        for line in block.splitlines():
-            if line.startswith("mtbsim "):
-                out.append(shlex.split(line, comments=True)[1:])
+        argvs = [shlex.split(line, comments=True)[1:] for line in block.splitlines()
+                 if line.startswith("mtbsim ")]
+        if argvs:
+            out.append(argvs)
     return out
+
+
+def _commands() -> list[list[str]]:
+    return [argv for block in _command_blocks() for argv in block]
 
 
 @pytest.mark.parametrize("path", DOCS, ids=lambda p: p.name)
@@ -64,18 +70,26 @@ def test_the_readme_commands_parse_and_name_what_exists(tmp_path, monkeypatch):
 
 @pytest.mark.slow
 def test_the_readme_commands_run_as_written(tmp_path, monkeypatch, capsys):
-    monkeypatch.chdir(tmp_path)
+    """Each block in a fresh folder; the one that follows ``make run`` after what it
+    runs (``mtbsim run-main``)."""
     preset = Path(mtbsim.__file__).parent / "scenarios" / "msr1-bulk.toml"
-    shutil.copy(preset, tmp_path / "my.toml")  # "my.toml": a scenario file of the user's
     ran = set()
-    for argv in _commands():
-        if argv[0] in LONG:
-            continue
-        assert main(argv) == 0, (argv, capsys.readouterr().err)
-        ran.add(argv[0])
-    assert {"run", "plot", "export", "report", "keys", "presets", "validate"} <= ran
-    assert (tmp_path / "results" / "paper-i" / "result.mat").is_file()
-    assert (tmp_path / "runs" / "fast" / "result.nc").is_file()
+    for i, block in enumerate(_command_blocks()):  # each block in a fresh folder
+        folder = tmp_path / f"block{i}"
+        folder.mkdir()
+        monkeypatch.chdir(folder)
+        shutil.copy(preset, folder / "my.toml")  # "my.toml": a scenario file of the user's
+        if block[0][0] != "run" and any(a.startswith("results/") for a in block[0]):
+            block = [["run-main", "--out", "results"], *block]  # after `make run`
+        for argv in block:
+            if argv[0] in LONG:
+                continue
+            assert main(argv) == 0, (argv, capsys.readouterr().err)
+            ran.add(argv[0])
+    assert {"run", "run-main", "plot", "export", "report", "keys", "presets",
+            "validate"} <= ran
+    assert (tmp_path / "block0" / "results" / "paper-i" / "result.mat").is_file()
+    assert any(tmp_path.glob("block*/runs/fast/result.nc"))
 
 
 @pytest.mark.slow

@@ -3,8 +3,9 @@
 The run's own figures (``Result.save``) and ``mtbsim plot DIR`` come from
 :func:`save_figures`, so a saved result redraws to the same files. Every figure names
 its scenario; legends sit above the axes (never over data); insets go into a corner
-that holds no data, or into head room made above the data; the top view keeps equal
-axes by widening the data limits, not by shrinking the axes.
+that holds no data (else there is none: the axes keep the data's range); angles are
+in degrees throughout; the top view keeps equal axes by widening the data limits, not
+by shrinking the axes.
 """
 
 from pathlib import Path
@@ -94,15 +95,14 @@ def _free_corner(ax, size=(0.36, 0.36)):
 
 def _inset(ax, t, y, window, **kw):
     """Zoomed inset of ``y(t)`` over ``window = (t0, t1)``, like the paper's insets,
-    where it hides no data: in a free corner, or in head room added above the data."""
+    where it hides no data: in a free corner of the axes, else none (head room made
+    for it would pad the axes to twice the data's range)."""
     sel = (t >= window[0]) & (t <= window[1])
     if sel.sum() < 2:
         return
     box = _free_corner(ax)
-    if box is None:  # the data fill the axes: make room above them
-        lo, hi = ax.get_ylim()
-        ax.set_ylim(lo, hi + 1.1 * (hi - lo))
-        box = [0.5, 0.62, 0.48, 0.34]
+    if box is None:  # the data fill the axes: no inset rather than padded axes
+        return
     inset = ax.inset_axes(box)
     _line(inset, t[sel], y[sel], lw=0.7, **kw)
     inset.tick_params(labelsize=INSET_FONT, pad=1.5)
@@ -200,18 +200,18 @@ def _heading_figure(s, out: Path, name: str, fmt: str, dpi: float, inset,
                     lead_limit: float | None) -> Path:
     """Fig. 4 / Fig. 6 of the paper, panels (a)-(c): yaw and reference, yaw motor
     current and PWM; (d) the magnet's yaw beside the swimmer's (their difference, which
-    the 0.1 rad scale of (a) cannot show)."""
+    the scale of (a) cannot show). Angles in degrees, as in the errors figure."""
     t = s["time"]
     window = _window(s, inset)
     fig, (a, b, c, d) = _subplots(4, 1, figsize=(9, 10), name=name, sharex=True)
     yaw = s["swimmer_yaw"]
-    _line(a, t, s["heading_reference"], "k--", lw=1.0, label="reference")
-    _line(a, t, yaw, lw=0.8, label="swimmer yaw")
-    _line(a, t, s["magnet_yaw"], lw=0.7, alpha=0.8, label="magnet yaw")
-    a.set(ylabel="yaw (rad)")
+    _line(a, t, np.degrees(s["heading_reference"]), "k--", lw=1.0, label="reference")
+    _line(a, t, np.degrees(yaw), lw=0.8, label="swimmer yaw")
+    _line(a, t, np.degrees(s["magnet_yaw"]), lw=0.7, alpha=0.8, label="magnet yaw")
+    a.set(ylabel="yaw (deg)")
     _title(a, "(a) heading")
     _legend(a)
-    _inset(a, t, yaw, window)
+    _inset(a, t, np.degrees(yaw), window)
     current = s["motor_current"][:, 2]
     _line(b, t, current, lw=0.5)
     b.set(ylabel="current (A)")
