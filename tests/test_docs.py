@@ -79,7 +79,8 @@ def test_the_readme_commands_run_as_written(tmp_path, monkeypatch, capsys):
         folder.mkdir()
         monkeypatch.chdir(folder)
         shutil.copy(preset, folder / "my.toml")  # "my.toml": a scenario file of the user's
-        if block[0][0] != "run" and any(a.startswith("results/") for a in block[0]):
+        if all(argv[0] != "run" for argv in block) and any(
+                a.startswith("results/") for argv in block for a in argv):
             block = [["run-main", "--out", "results"], *block]  # after `make run`
         for argv in block:
             if argv[0] in LONG:

@@ -112,3 +112,19 @@ def test_the_top_view_has_one_title_an_end_and_the_magnet_on_top(run, figures):
     pars = fig.subplotpars
     assert box.x0 == pytest.approx(pars.left) and box.x1 == pytest.approx(pars.right)
     assert box.y0 == pytest.approx(pars.bottom) and box.y1 == pytest.approx(pars.top)
+
+
+def test_the_report_names_metrics_in_words_and_shows_the_rig(run, tmp_path):
+    from mtbsim.app.report import metric_label, write_report
+
+    _, result = run
+    folder = result.save(tmp_path / "r")
+    page = write_report(folder).read_text()
+    for text in ("look-ahead distance (µm)", "camera frame rate (Hz)", "camera latency (s)",
+                 "estimator", "kalman", "thermal noise", "alt='rig_topview'",
+                 "alt='rig_errors'", "heading error rms (rad)",
+                 "cross track error max (m)", "position error max, x (m)"):
+        assert text in page, text
+    assert "heading_error_rms_rad" not in page.split("<h2>Provenance</h2>")[0]
+    assert metric_label("swimmer_speed_mean_m_s") == "swimmer speed mean (m s-1)"
+    assert metric_label("clipped_commands") == "clipped commands"

@@ -14,7 +14,8 @@ from pathlib import Path
 
 from mtbsim.app.saved import atomic, load_result, output_path
 
-FIGURES = ("tracking_xy", "heading", "errors", "trajectory", "yaw", "speed", "wall_gap")
+FIGURES = ("tracking_xy", "heading", "errors", "rig_topview", "rig_errors", "trajectory",
+           "yaw", "speed", "wall_gap")
 """Figures in the order the report shows them (those a run has)."""
 
 _STYLE = """
@@ -63,6 +64,20 @@ def _flatten(metrics: dict, prefix: str = "") -> list[tuple[str, object]]:
     return out
 
 
+def metric_label(key: str) -> str:
+    """A metric's key in words with its unit: ``position_error_max_m.x`` ->
+    ``position error max, x (m)`` (the unit from the key, as the study tables read
+    it)."""
+    from mtbsim.app.studies.store import metric_unit
+
+    base, _, part = key.partition(".")
+    unit = metric_unit(key)
+    suffix = {"m s-1": "_m_s", "rad s-1": "_rad_s", "1": ""}.get(unit, f"_{unit}")
+    words = base.removesuffix(suffix).replace("_", " ") if suffix else base.replace("_", " ")
+    words += f", {part}" if part else ""
+    return words if unit == "1" else f"{words} ({unit})"
+
+
 def _summary(scenario) -> list[tuple[str, object]]:
     sim = scenario.simulation
     rows = [("mode", scenario.mode), ("simulated time (s)", sim.duration),
@@ -77,7 +92,38 @@ def _summary(scenario) -> list[tuple[str, object]]:
                  ("PWM frequency (Hz)", control.pwm_frequency),
                  ("rotor inertia in the model", scenario.arm.rotor_inertia),
                  ("allowed yaw lead (rad)", scenario.arm.limits.lead_angle)]
+        rows += _reference_rows(control.reference)
+        rows += _camera_rows(scenario.sensing)
+    rows.append(("thermal noise", "on" if scenario.noise.thermal else "off"))
     return rows
+
+
+def _reference_rows(ref) -> list[tuple[str, object]]:
+    """The path's or target's settings (µm as the presets write them)."""
+    kind = ref.kind
+    if kind == "path":
+        shape = ref.shape if ref.shape != "polyline" else f"polyline, {len(ref.waypoints)} points"
+        return [("path", shape), ("look-ahead distance (µm)", ref.look_ahead * 1e6),
+                ("arrival radius (µm)", ref.arrival_radius * 1e6)]
+    if kind == "target":
+        x, y = ref.target
+        return [("target (µm)", f"({x * 1e6:.4g}, {y * 1e6:.4g})"),
+                ("arrival radius (µm)", ref.arrival_radius * 1e6)]
+    return []
+
+
+def _camera_rows(sensing) -> list[tuple[str, object]]:
+    """The camera and estimator settings (none without a camera)."""
+    if not sensing.camera:
+        return [("camera", "none (the controllers read the true state)")]
+    import math
+
+    return [("camera frame rate (Hz)", sensing.frame_rate),
+            ("camera exposure (s)", sensing.exposure),
+            ("camera latency (s)", sensing.latency),
+            ("position noise (µm)", sensing.position_noise * 1e6),
+            ("orientation noise (deg)", math.degrees(sensing.orientation_noise)),
+            ("estimator", sensing.estimator)]
 
 
 def _energy(metrics: dict) -> str:
@@ -112,7 +158,8 @@ def render_html(result, directory: Path) -> str:
     metrics = dict(result.metrics)
     step = metrics.pop("step_response", None)
     tables = [f"<div><h2>Scenario</h2>{_rows(_summary(sc))}</div>",
-              f"<div><h2>Metrics</h2>{_rows(_flatten(metrics))}</div>"]
+              f"<div><h2>Metrics</h2>"
+              f"{_rows((metric_label(k), v) for k, v in _flatten(metrics))}</div>"]
     if step:
         tables.append(f"<div><h2>Step response of the heading</h2>{_rows(_flatten(step))}"
                       f"<p>settling band ±{100 * step['settling_band_fraction']:g} % of "
