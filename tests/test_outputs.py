@@ -357,7 +357,8 @@ def test_the_size_estimate_matches_the_file(tmp_path):
                                               "simulation.output_interval": 2.5e-4})
     mtbsim.simulate(sc, stream_to=tmp_path / "r.nc")
     size = (tmp_path / "r.nc").stat().st_size
-    assert 0.8 < output_bytes(sc) / size < 1.05
+    # an upper bound (the disk-space check), not far above: compression shrinks the file
+    assert size < 1.05 * output_bytes(sc) < 4 * size
 
 
 def test_a_long_run_announces_its_duration(tmp_path, capsys, monkeypatch):

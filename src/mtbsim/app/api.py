@@ -91,8 +91,9 @@ def dataset_attributes(scenario: Scenario, information: dict) -> dict:
 
 
 def output_bytes(scenario: Scenario) -> int:
-    """Size of a run's time series on disk, bytes: rows x bytes per row of its series
-    (uncompressed, as written; the file adds chunk rounding and a few kB of metadata)."""
+    """Largest size of a run's time series on disk, bytes: rows x bytes per row of its
+    series, uncompressed (the file is zlib-compressed, so smaller by a factor that
+    depends on the data, 1.5-3 for a swimmer run; it adds a few kB of metadata)."""
     sim = scenario.simulation
     n_steps, every = step_counts(sim.duration, sim.dt, sim.output_interval)
     rows = n_steps // every + 1  # as in Run
