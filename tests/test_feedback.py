@@ -1,7 +1,6 @@
 """Feedback on long work and the command line's answers: progress, notices, help."""
 
 import io
-import os
 import subprocess
 import sys
 
@@ -54,16 +53,6 @@ def test_a_short_run_prints_no_summary():
     bar.update(1.0)
     bar.close()
     assert stream.getvalue() == ""
-
-
-def test_a_cold_numba_cache_is_announced_in_one_line(tmp_path):
-    code = ("from mtbsim.app.progress import cold_cache_notice; "
-            "print(cold_cache_notice(['closed-loop', 'swimmer']))")
-    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}
-    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
-                         text=True, check=True).stdout.strip()
-    assert out.startswith("mtbsim: compiling the closed-loop and swimmer kernels")
-    assert "about 90 s" in out and "\n" not in out
 
 
 def test_step_metrics_of_a_first_order_and_an_underdamped_response():

@@ -19,6 +19,7 @@ import numpy as np
 from mtbsim import __version__
 from mtbsim.app.config import load_scenario, scenario_to_toml
 from mtbsim.app.controllers import load_controller
+from mtbsim.app.kernels import ensure_compiled
 from mtbsim.app.netcdf import dataset_from_chunks, stream_to_netcdf
 from mtbsim.app.result import Result
 from mtbsim.app.step_response import heading_step_metrics
@@ -75,7 +76,8 @@ def _installation() -> tuple:
 def run_information() -> dict:
     """Provenance of a run about to start: date (UTC), command line, host, platform,
     the versions of Python, mtbsim and its dependencies, and the git commit of the
-    sources when there is one. :func:`simulate` adds ``wall_time_s``."""
+    sources when there is one. :func:`simulate` adds ``compile_s`` and
+    ``wall_time_s``."""
     information = {"date_utc": datetime.now(UTC).isoformat(timespec="seconds"),
                    "command": list(sys.argv), **dict(_installation())}
     information["dependencies"] = dict(information["dependencies"])
@@ -114,7 +116,7 @@ def _reporting(chunks, progress):
 
 
 def simulate(scenario: Scenario | str | Path, stream_to: str | Path | None = None,
-             controller=None, progress=None) -> Result:
+             controller=None, progress=None, *, compile_s: float | None = None) -> Result:
     """Run a scenario and return its :class:`~mtbsim.app.result.Result`.
 
     Parameters
@@ -132,16 +134,24 @@ def simulate(scenario: Scenario | str | Path, stream_to: str | Path | None = Non
     progress : callable, optional
         Called with the simulated time reached, s, after each chunk of
         :data:`PROGRESS_ROWS` output rows (e.g. ``mtbsim.app.progress.RunProgress``).
+    compile_s : float, optional
+        Seconds the caller already spent compiling this run's kernels (the CLI does
+        it before forking its workers); default: the kernels are loaded (or compiled)
+        here first, and timed.
 
     Notes
     -----
-    The wall time goes into ``Result.provenance`` and into the ``wall_time_s``
-    attribute of the dataset, never into the metrics (identical runs give identical
-    metrics).
+    The wall time of the simulation goes into ``Result.provenance`` and into the
+    ``wall_time_s`` attribute of the dataset, never into the metrics (identical runs
+    give identical metrics); the time spent compiling the kernels first is not part
+    of it: it is recorded as ``compile_s``.
     """
     if not isinstance(scenario, Scenario):
         scenario = load_scenario(scenario)
+    if compile_s is None:
+        compile_s = ensure_compiled([scenario])
     information = run_information()
+    information["compile_s"] = round(compile_s, 3)
     start = time.perf_counter()
     if scenario.mode == "closed-loop" and scenario.control.kind == "python":
         controller = controller or load_controller(scenario)
@@ -252,9 +262,7 @@ def simulate_many(scenarios, workers: int | None = None, keep_series: bool = Tru
             if progress is not None:
                 progress(1)
         return results
-    # load the compiled kernels once here: the forked workers inherit them
-    for mode in {s.mode: s for s in scenarios}.values():
-        _metrics_only(_first_steps(mode))
+    ensure_compiled(scenarios)  # once here: the forked workers inherit the kernels
     with ProcessPoolExecutor(max_workers=min(workers, len(scenarios))) as pool:
         futures = [pool.submit(fn, s) for s in scenarios]
         for future in as_completed(futures):

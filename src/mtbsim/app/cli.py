@@ -342,16 +342,19 @@ def _announce_long_runs(scenarios) -> None:
                   f"{_duration_text(wall)} on this machine", file=sys.stderr, flush=True)
 
 
-def _run_one(scenario, target: Path, figures: bool, force: bool, quiet: bool = True) -> str:
+def _run_one(scenario, target: Path, figures: bool, force: bool, quiet: bool = True,
+             compile_s: float = 0.0) -> str:
     """Simulate one scenario, streaming its series into a scratch folder that becomes
-    its result folder ``target`` at the end (the caller holds the lock)."""
+    its result folder ``target`` at the end (the caller holds the lock and compiled
+    the kernels first, in ``compile_s`` seconds)."""
     from mtbsim.app.api import simulate
     from mtbsim.app.progress import RunProgress
     from mtbsim.app.result import staged
 
     bar = RunProgress(scenario.name, scenario.simulation.duration, quiet=quiet)
     with staged(target, force) as folder:
-        result = simulate(scenario, stream_to=folder / "result.nc", progress=bar.update)
+        result = simulate(scenario, stream_to=folder / "result.nc", progress=bar.update,
+                          compile_s=compile_s)
         bar.close()
         result.write_files(folder, figures)
         result.close()
@@ -380,7 +383,7 @@ def run_errors() -> tuple[type[Exception], ...]:
 
 
 def _execute(scenarios, targets, figures: bool, force: bool, jobs: int, stop,
-             quiet: bool) -> list[str]:
+             quiet: bool, compile_s: float = 0.0) -> list[str]:
     """Run every scenario in worker processes, printing one line per finished run;
     returns the errors of the runs that failed (the others still finish and are saved).
 
@@ -401,7 +404,8 @@ def _execute(scenarios, targets, figures: bool, force: bool, jobs: int, stop,
     pool = ProcessPoolExecutor(max(1, min(jobs, len(scenarios))), initializer=_worker_signals,
                                mp_context=multiprocessing.get_context("fork"))
     try:
-        futures = [pool.submit(_run_one, s, t, figures, force, quiet or not single)
+        futures = [pool.submit(_run_one, s, t, figures, force, quiet or not single,
+                               compile_s)
                    for s, t in zip(scenarios, targets, strict=True)]
         for scenario, future in zip(scenarios, futures, strict=True):
             while not future.done():
@@ -428,7 +432,7 @@ def _run(sources, out: Path, assignments, duration, figures: bool, jobs: int, st
     """Check everything that can be checked, then run: scenarios, names, free disk
     space, result folders and their locks, before any run starts."""
     from mtbsim.app.config import ConfigError
-    from mtbsim.app.progress import cold_cache_notice
+    from mtbsim.app.kernels import ensure_compiled
     from mtbsim.app.result import check_target, lock, remove_scratch
 
     if name is not None and len(sources) > 1:
@@ -443,13 +447,13 @@ def _run(sources, out: Path, assignments, duration, figures: bool, jobs: int, st
             check_target(target, force)
         if not allow_large:
             _check_disk(scenarios, out)
-        notice = None if quiet else cold_cache_notice(s.mode for s in scenarios)
-        if notice:
-            print(notice, file=sys.stderr, flush=True)
         try:
+            # once per machine, here: the forked workers inherit the loaded kernels
+            compile_s = ensure_compiled(scenarios, quiet=quiet)
             _announce_long_runs(scenarios)
             stop.check()
-            errors = _execute(scenarios, targets, figures, force, jobs, stop, quiet)
+            errors = _execute(scenarios, targets, figures, force, jobs, stop, quiet,
+                              compile_s)
         finally:  # after an interruption: what killed workers left behind
             for target in targets:
                 remove_scratch(target)
@@ -597,17 +601,15 @@ def _keys(section: str | None) -> None:
 
 def _sweep(args) -> None:
     from mtbsim.app.config import parse_assignment
-    from mtbsim.app.progress import BatchProgress, cold_cache_notice
+    from mtbsim.app.kernels import ensure_compiled
+    from mtbsim.app.progress import BatchProgress
     from mtbsim.app.study import sweep, sweep_units, write_csv
 
     overrides = dict(parse_assignment(a) for a in args.set)
     if args.duration is not None:
         overrides["simulation.duration"] = args.duration
     values = [parse_assignment(f"v={v}")[1] for v in args.values]
-    notice = None if args.quiet else cold_cache_notice(
-        [_load(args.scenario, args.set, args.duration).mode])
-    if notice:
-        print(notice, file=sys.stderr, flush=True)
+    ensure_compiled([_load(args.scenario, args.set, args.duration)], quiet=args.quiet)
     batch = BatchProgress(len(values), quiet=args.quiet)
     rows = sweep(args.scenario, args.key, values, workers=args.jobs,
                  progress=batch.update, **overrides)

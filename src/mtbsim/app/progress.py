@@ -1,4 +1,4 @@
-"""Feedback on long work: progress bars on stderr and the cold-cache notice.
+"""Feedback on long work: progress bars on stderr (the compilation's: ``app.kernels``).
 
 A bar (tqdm) appears only for work that lasts longer than :data:`DELAY` and only when
 stderr is a terminal; otherwise a run or batch that lasted that long ends with one
@@ -11,10 +11,6 @@ import time
 
 DELAY = 2.0
 """Seconds of work before a bar (or the final summary line) is shown."""
-
-COMPILE_SECONDS = {"swimmer": 30, "closed-loop": 60}
-"""Time to compile a mode's kernels into an empty numba cache on an idle 2-core machine,
-s (docs/performance.md: 52 s for the first paper-i run; 190 s at load average 16)."""
 
 
 def _is_tty(stream) -> bool:
@@ -103,27 +99,3 @@ class BatchProgress:
         elif not self.quiet and elapsed >= DELAY:
             print(f"{self.done} {self.what} in {elapsed:.3g} s", file=self.stream,
                   flush=True)
-
-
-def cold_cache_notice(modes) -> str | None:
-    """One line saying that kernels will be compiled, when numba's cache of a mode's
-    run loop is empty (None when every mode's cache is warm)."""
-    from mtbsim.simulate import closed_loop, swimmer_run
-
-    entry = {"swimmer": swimmer_run.advance, "closed-loop": closed_loop.advance}
-    cold = []
-    for mode in dict.fromkeys(modes):
-        cache = getattr(entry[mode], "_cache", None)
-        index = getattr(getattr(cache, "_cache_file", None), "_index_path", None)
-        if index is not None:
-            from pathlib import Path
-
-            if not Path(index).exists():
-                cold.append(mode)
-    if not cold:
-        return None
-    seconds = sum(COMPILE_SECONDS[m] for m in cold)
-    took = f"{seconds} s"
-    return (f"mtbsim: compiling the {' and '.join(cold)} kernels into numba's cache "
-            f"(once: about {took} on an idle 2-core machine, longer on a busy one); "
-            "later runs start in seconds")

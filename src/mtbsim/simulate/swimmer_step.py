@@ -49,15 +49,13 @@ def rk4_finish(t, y, dt, phase0, spec_mid, spec_end, P, W, B, G, v, k, ytmp):
     use ``spec_mid`` (its pose at ``t + dt/2``), stage 4 uses ``spec_end``.
     """
     n = y.shape[0]
-    for i in range(n):
-        ytmp[i] = y[i] + 0.5 * dt * k[0, i]
-    swimmer_rhs(t + 0.5 * dt, ytmp, phase0, spec_mid, P, W, B, G, dt, v, k[1])
-    for i in range(n):
-        ytmp[i] = y[i] + 0.5 * dt * k[1, i]
-    swimmer_rhs(t + 0.5 * dt, ytmp, phase0, spec_mid, P, W, B, G, dt, v, k[2])
-    for i in range(n):
-        ytmp[i] = y[i] + dt * k[2, i]
-    swimmer_rhs(t + dt, ytmp, phase0, spec_end, P, W, B, G, dt, v, k[3])
+    # one loop over the stages, so that the evaluation is compiled once, not thrice
+    for stage in range(1, 4):
+        c = 0.5 if stage < 3 else 1.0
+        for i in range(n):
+            ytmp[i] = y[i] + c * dt * k[stage - 1, i]
+        spec = spec_mid if stage < 3 else spec_end
+        swimmer_rhs(t + c * dt, ytmp, phase0, spec, P, W, B, G, dt, v, k[stage])
     for i in range(n):
         y[i] += dt / 6.0 * (k[0, i] + 2.0 * k[1, i] + 2.0 * k[2, i] + k[3, i])
     s = np.sqrt(y[3] ** 2 + y[4] ** 2 + y[5] ** 2 + y[6] ** 2)

@@ -26,6 +26,7 @@ from distributed import WorkerPlugin
 
 from mtbsim.app.api import _first_steps, _metrics_only, simulate
 from mtbsim.app.config import ConfigError, scenario_to_toml
+from mtbsim.app.kernels import ensure_compiled
 from mtbsim.app.studies import designs
 from mtbsim.app.studies.spec import Study, load_study, parse_study
 from mtbsim.app.studies.store import (
@@ -105,8 +106,7 @@ class KernelWarmup(WorkerPlugin):
     def setup(self, worker=None):
         """Run each one-step scenario (called by Dask on every worker)."""
         start = time.perf_counter()
-        for scenario in self.scenarios:
-            _metrics_only(scenario)
+        ensure_compiled(self.scenarios, quiet=True)  # waits for another's compilation
         self.seconds = time.perf_counter() - start
 
     def teardown(self, worker=None):
@@ -244,6 +244,8 @@ def execute(tasks: list[Task], store: RunStore, study: Study, *, evaluate=None,
     batches = [pending[i:i + study.batch] for i in range(0, len(pending), study.batch)]
     buffer: list[dict] = []
     executed = 0
+    if evaluate is None:  # compiled here once, loaded by the workers' plugin
+        ensure_compiled([t.scenario for t in pending], quiet=not progress)
     with dask_client(scheduler, workers, client) as c:
         from dask.distributed import as_completed
 

@@ -1,0 +1,181 @@
+"""The compiled kernels, compiled once per machine: a lock, a marker, a notice.
+
+numba compiles a kernel into its on-disk cache the first time a process needs it, and
+every process that starts before the cache holds it compiles it again. Here the first
+process to need a mode's kernels takes an exclusive lock (``fcntl.flock``) on a file
+in the cache folder, compiles them by running a one-step simulation of the mode and
+writes a marker; any other process (a parallel run, a study's worker, a test) that
+needs them meanwhile waits on the lock and then loads what the first one compiled. A
+process that finds the marker takes no lock. The parent of forked workers calls
+:func:`ensure_compiled` before forking, so the workers inherit the loaded kernels.
+
+While it compiles, the process says so on stderr: one line when the first kernel
+compilation starts, then a bar on a terminal or a line at each quarter of the work
+when stderr is a file, and one line at the end.
+"""
+
+import contextlib
+import json
+import os
+import sys
+import time
+from pathlib import Path
+
+from mtbsim import __version__
+from mtbsim.model.scenario import Scenario
+
+COMPILE_SECONDS = 25
+"""Time to compile every kernel of one mode into an empty cache on the idle 2-core
+development machine, s (docs/performance.md); the estimate the notice gives."""
+
+COMPILATIONS = {"swimmer": 70, "closed-loop": 140}
+"""numba compilations (functions and specialisations) of a cold one-step run of each
+mode, counted with numba's compile events (docs/performance.md); the progress scale."""
+
+
+def cache_folder() -> Path:
+    """The folder numba caches the kernels in (``NUMBA_CACHE_DIR``, see
+    :func:`mtbsim._kernel_cache.use_kernel_cache`)."""
+    return Path(os.environ["NUMBA_CACHE_DIR"])
+
+
+def _marker(mode: str) -> Path:
+    import numba
+
+    return cache_folder() / f"mtbsim-{__version__}-{mode}-numba{numba.__version__}.ready"
+
+
+@contextlib.contextmanager
+def compile_lock():
+    """Exclusive lock on ``compile.lock`` in the cache folder, held for the block
+    (every process of the machine that uses the same folder waits for it). Where the
+    file cannot be opened (a read-only cache) the block runs unlocked."""
+    import fcntl
+
+    try:
+        handle = open(cache_folder() / "compile.lock", "a")
+    except OSError:
+        yield
+        return
+    with handle:
+        fcntl.flock(handle, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(handle, fcntl.LOCK_UN)
+
+
+class CompileProgress:
+    """Feedback while numba compiles, counted on its compile events: a notice at the
+    first compilation, then a bar (terminal) or a line at each quarter (file)."""
+
+    def __init__(self, modes, quiet: bool = False, stream=None):
+        self.quiet = quiet
+        self.stream = sys.stderr if stream is None else stream
+        self.seconds = COMPILE_SECONDS * len(modes)
+        self.total = sum(COMPILATIONS[m] for m in modes)
+        self.done = 0
+        self.start = time.perf_counter()
+        self._quarter = 0
+        self._bar = None
+        self._announced = False
+
+    def started(self) -> None:
+        """A compilation starts: the first one prints the notice."""
+        if self.quiet or self._announced:
+            return
+        self._announced = True
+        print(f"mtbsim: compiling the kernels (once per machine, about {self.seconds} s "
+              "on an idle 2-core machine, longer on a busy one); later runs start in "
+              "seconds", file=self.stream, flush=True)
+        if getattr(self.stream, "isatty", lambda: False)():
+            from tqdm import tqdm
+
+            self._bar = tqdm(total=self.total, desc="compiling", unit=" functions",
+                             file=self.stream, leave=False, dynamic_ncols=True)
+
+    def compiled(self) -> None:
+        """A compilation has finished."""
+        self.done += 1
+        if not self._announced:
+            return
+        if self._bar is not None:
+            self._bar.update(min(1, self.total - self._bar.n))
+            return
+        quarter = min(3, 4 * self.done // self.total)
+        if quarter > self._quarter:
+            self._quarter = quarter
+            print(f"mtbsim: compiling: {25 * quarter} % ({self.done} functions, "
+                  f"{time.perf_counter() - self.start:.0f} s)", file=self.stream,
+                  flush=True)
+
+    def close(self) -> float:
+        """End the feedback (one line, if anything was compiled); returns the seconds
+        since the start."""
+        seconds = time.perf_counter() - self.start
+        if self._bar is not None:
+            self._bar.close()
+        if self._announced:
+            print(f"mtbsim: kernels compiled in {seconds:.0f} s ({self.done} functions)",
+                  file=self.stream, flush=True)
+        return seconds
+
+
+@contextlib.contextmanager
+def _counting(progress: CompileProgress):
+    from numba.core import event
+
+    class Listener(event.Listener):
+        def on_start(self, ev):
+            progress.started()
+
+        def on_end(self, ev):
+            progress.compiled()
+
+    with event.install_listener("numba:compile", Listener()):
+        yield
+
+
+def _loaded(mode: str) -> bool:
+    """Whether this process holds the compiled run loop of ``mode`` already."""
+    from mtbsim.simulate import closed_loop, swimmer_run
+
+    entry = closed_loop.advance if mode == "closed-loop" else swimmer_run.advance
+    return bool(entry.overloads)
+
+
+def _one_step(scenario: Scenario) -> None:
+    from mtbsim.app.api import _first_steps, _metrics_only
+
+    _metrics_only(_first_steps(scenario))
+
+
+def ensure_compiled(scenarios, quiet: bool = False, stream=None) -> float:
+    """Load the kernels of every mode of ``scenarios`` into this process, compiling
+    those that are not yet in the machine's cache (once, under :func:`compile_lock`).
+
+    Returns the seconds this process spent compiling or, the first time, loading the
+    kernels from the cache under the lock (0 when the marker said they were cached or
+    they were loaded already); waiting for another process's compilation is included.
+    """
+    first = {s.mode: s for s in scenarios if not _loaded(s.mode)}
+    cold = [m for m in first if not _marker(m).exists()]
+    for mode in first.keys() - set(cold):  # warm: load without the lock
+        _one_step(first[mode])
+    if not cold:
+        return 0.0
+    start = time.perf_counter()
+    with compile_lock():
+        todo = [m for m in cold if not _marker(m).exists()]  # not compiled meanwhile
+        if todo:
+            progress = CompileProgress(todo, quiet=quiet, stream=stream)
+            with _counting(progress):
+                for mode in todo:
+                    _one_step(first[mode])
+                    _marker(mode).write_text(json.dumps(
+                        {"compile_s": round(time.perf_counter() - start, 2),
+                         "compilations": progress.done}) + "\n")
+            progress.close()
+    for mode in set(cold) - set(todo):  # compiled by another process while we waited
+        _one_step(first[mode])
+    return time.perf_counter() - start
