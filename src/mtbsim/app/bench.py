@@ -1,10 +1,15 @@
 """Benchmarks of mtbsim (``mtbsim bench``, ``benchmarks/bench.py``): one table.
 
 Wall-clock figures on this machine after compilation (numba's on-disk cache keeps
-later starts fast). The compiled loops run single-threaded: one core per process.
+later starts fast), except the compilation row. The compiled loops run
+single-threaded: one core per process. Each figure is printed beside the baseline
+stored for this host (``--save-baseline`` stores the table as it; default file
+``$XDG_CACHE_HOME/mtbsim/bench-baseline-<host>.json``) as the ratio now / baseline,
+marked ``!`` where it is more than 10 % worse.
 """
 
 import importlib.util
+import json
 import os
 import platform
 import resource
@@ -274,6 +279,47 @@ def startup(rows: list) -> None:
         rows.append(("start-up: mtbsim run paper-i --duration 0.1 (cache warm)", t, "s"))
 
 
+def compilation(rows: list) -> None:
+    """``mtbsim run paper-i --duration 0.01 --no-figures`` into an empty numba cache:
+    wall time and the compilation time it records (``compile_s``)."""
+    with tempfile.TemporaryDirectory() as tmp:
+        cmd = [sys.executable, "-m", "mtbsim.app.cli", "run", "paper-i", "--duration",
+               "0.01", "--out", tmp, "--no-figures", "--quiet"]
+        env = {**os.environ, "NUMBA_CACHE_DIR": str(Path(tmp) / "numba")}
+        t0 = time.perf_counter()
+        subprocess.run(cmd, env=env, check=True, capture_output=True)
+        wall = time.perf_counter() - t0
+        compile_s = json.loads((Path(tmp) / "paper-i" / "provenance.json").read_text())
+        rows.append(("first paper-i run, empty numba cache: wall time", wall, "s"))
+        rows.append(("  of which compiling the kernels", compile_s["compile_s"], "s"))
+
+
+LOWER_IS_BETTER = ("s", "ms", "µs", "MB")
+"""Units of the figures where a larger value is a regression."""
+
+
+def baseline_path() -> Path:
+    """Default baseline file of this host, in the user's cache folder."""
+    base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
+    return Path(base) / "mtbsim" / f"bench-baseline-{platform.node() or 'host'}.json"
+
+
+def _load_baseline(path: Path) -> dict:
+    try:
+        return json.loads(path.read_text())["figures"]
+    except (OSError, ValueError, KeyError):
+        return {}
+
+
+def _save_baseline(rows: list, path: Path) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    data = {"host": platform.node(), "mtbsim_version": __version__,
+            "load": os.getloadavg()[0], "date": time.strftime("%Y-%m-%d %H:%M"),
+            "figures": {label: [value, unit] for label, value, unit in rows}}
+    path.write_text(json.dumps(data, indent=1) + "\n")
+    print(f"baseline saved: {path}")
+
+
 def main(argv=None) -> int:
     """Print the benchmark table."""
     import argparse
@@ -282,14 +328,21 @@ def main(argv=None) -> int:
     parser.add_argument("--port-window", type=float, default=0.02,
                         help="simulated window of the naive port, s")
     parser.add_argument("--quick", action="store_true",
-                        help="skip the batch, memory and start-up measurements")
+                        help="skip the batch, memory, start-up and compilation measurements")
     parser.add_argument("--studies", action="store_true",
                         help="only the study-engine measurements")
+    parser.add_argument("--baseline", type=Path, default=None, metavar="FILE",
+                        help="baseline to compare with (default: this host's, "
+                             f"{baseline_path()})")
+    parser.add_argument("--save-baseline", action="store_true",
+                        help="store this table as the baseline (merged into the file)")
     args = parser.parse_args(argv)
+    path = args.baseline or baseline_path()
+    baseline = _load_baseline(path)
     rows: list = []
     if args.studies:
         studies(rows)
-        _print(rows)
+        _finish(rows, baseline, path, args.save_baseline)
         return 0
     kernels(rows)
     free_swimming(rows)
@@ -300,17 +353,38 @@ def main(argv=None) -> int:
         studies(rows)
         long_run_memory(rows)
         startup(rows)
-    _print(rows)
+        compilation(rows)
+    _finish(rows, baseline, path, args.save_baseline)
     return 0
 
 
-def _print(rows: list) -> None:
+def _finish(rows: list, baseline: dict, path: Path, save: bool) -> None:
+    _print(rows, baseline)
+    if save:
+        _save_baseline(rows, path)
+    elif not baseline:
+        print(f"no baseline for this host ({path}): --save-baseline stores this table")
+
+
+def ratio_text(value: float, unit: str, base) -> str:
+    """``baseline  ratio`` of a figure, ``!`` where more than 10 % worse."""
+    if not base or base[1] != unit or not base[0]:
+        return ""
+    ratio = value / base[0]
+    worse = ratio > 1.1 if unit in LOWER_IS_BETTER else ratio < 1 / 1.1
+    return f"  {base[0]:10.4g}  {ratio:6.3g}x{' !' if worse else ''}"
+
+
+def _print(rows: list, baseline: dict | None = None) -> None:
     load = os.getloadavg()[0]
+    baseline = baseline or {}
     print(f"mtbsim {__version__} | {platform.machine()} {_cpu()} | "
           f"{len(os.sched_getaffinity(0))} cores | Python {platform.python_version()} | "
           f"load {load:.2f}")
+    if baseline:
+        print(f"{'':<66} {'now':>12}       {'baseline':>10}  ratio")
     for label, value, unit in rows:
-        print(f"{label:<66} {value:12.4g} {unit}")
+        print(f"{label:<66} {value:12.4g} {unit:<5}{ratio_text(value, unit, baseline.get(label))}")
 
 
 def _cpu() -> str:

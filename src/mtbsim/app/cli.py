@@ -228,9 +228,16 @@ def _parser() -> argparse.ArgumentParser:
     rep.add_argument("--force", action="store_true", help="overwrite an existing file")
 
     bench = _add(sub, "bench", "print the benchmark table",
-                 "Measure speed, memory and start-up (the table of docs/performance.md).")
+                 "Measure speed, memory, start-up and compilation (the table of "
+                 "docs/performance.md),\neach figure beside this host's stored baseline "
+                 "as a ratio.")
     bench.add_argument("--quick", action="store_true",
-                       help="skip the batch, memory and start-up measurements")
+                       help="skip the batch, memory, start-up and compilation measurements")
+    bench.add_argument("--baseline", metavar="FILE",
+                       help="baseline file to compare with (default: this host's, in the "
+                            "user cache)")
+    bench.add_argument("--save-baseline", action="store_true",
+                       help="store this table as the baseline")
     main_job = _add(sub, "run-main", "the main job of `make run`",
                     f"Run {', '.join(MAIN_JOB)} with their figures.")
     main_job.add_argument("--out", default="results", type=Path,
@@ -573,7 +580,9 @@ def _command(args, stop) -> int:
     elif args.command == "bench":
         from mtbsim.app.bench import main as bench_main
 
-        return bench_main(["--quick"] if args.quick else [])
+        return bench_main([*(["--quick"] if args.quick else []),
+                           *(["--baseline", args.baseline] if args.baseline else []),
+                           *(["--save-baseline"] if args.save_baseline else [])])
     elif args.command == "run-main":
         _run(MAIN_JOB, args.out, [], None, True, len(os.sched_getaffinity(0)), stop,
              force=True)

@@ -1,0 +1,27 @@
+"""`mtbsim bench` prints each figure beside this host's stored baseline (issue 17)."""
+
+import io
+from contextlib import redirect_stdout
+
+from mtbsim.app import bench
+
+
+def test_a_figure_is_printed_with_its_ratio_to_the_baseline_and_a_regression_marked(
+        tmp_path):
+    path = tmp_path / "baseline.json"
+    rows = [("paper-i, 4 s simulated", 0.30, "s"), ("batch, 2 cores", 5.0, "runs/s")]
+    with redirect_stdout(io.StringIO()):
+        bench._save_baseline(rows, path)
+    baseline = bench._load_baseline(path)
+    assert baseline["paper-i, 4 s simulated"] == [0.30, "s"]
+    now = [("paper-i, 4 s simulated", 0.36, "s"), ("batch, 2 cores", 5.5, "runs/s")]
+    out = io.StringIO()
+    with redirect_stdout(out):
+        bench._print(now, baseline)
+    lines = {line.split("  ")[0]: line for line in out.getvalue().splitlines()[2:]}
+    slower = lines["paper-i, 4 s simulated"]
+    assert "1.2x !" in slower  # 20 % slower: marked
+    faster = lines["batch, 2 cores"]
+    assert "1.1x" in faster and "!" not in faster  # more runs/s is better
+    assert bench.ratio_text(0.3, "s", None) == ""  # no baseline: no ratio
+    assert bench._load_baseline(tmp_path / "missing.json") == {}
