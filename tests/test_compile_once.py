@@ -38,7 +38,7 @@ def test_without_a_terminal_the_compilation_prints_whole_lines():
     progress.close()
     lines = stream.getvalue().splitlines()
     assert lines[0].startswith("mtbsim: compiling the kernels (once per machine, about "
-                               f"{kernels.COMPILE_SECONDS} s")
+                               f"{kernels.COMPILE_SECONDS['closed-loop']} s")
     assert [line.split(":")[2].split("%")[0].strip() for line in lines[1:4]] == \
         ["25", "50", "75"]
     assert lines[4].startswith("mtbsim: kernels compiled in")

@@ -24,13 +24,19 @@ from pathlib import Path
 from mtbsim import __version__
 from mtbsim.model.scenario import Scenario
 
-COMPILE_SECONDS = 25
-"""Time to compile every kernel of one mode into an empty cache on the idle 2-core
-development machine, s (docs/performance.md); the estimate the notice gives."""
+COMPILE_SECONDS = {"closed-loop": 55, "swimmer": 30}
+"""Time to compile the kernels of one mode alone into an empty cache on the idle
+2-core development machine, s (docs/performance.md: the closed loop's measured, the
+swimmer's an estimate); the estimate the notice gives."""
 
-COMPILATIONS = {"swimmer": 70, "closed-loop": 140}
-"""numba compilations (functions and specialisations) of a cold one-step run of each
-mode, counted with numba's compile events (docs/performance.md); the progress scale."""
+COMPILATIONS = {"closed-loop": 142, "swimmer": 70}
+"""numba compilations (functions and specialisations) of a cold one-step run of one
+mode alone, counted on numba's compile events (the closed loop's measured, the
+swimmer's an estimate); the scale of the progress."""
+
+FURTHER = (20, 8)
+"""Seconds and compilations that a second mode adds after the first (they share most
+kernels; measured: the swimmer after the closed loop, 22 s at load 8, 8 compilations)."""
 
 
 def cache_folder() -> Path:
@@ -72,8 +78,9 @@ class CompileProgress:
     def __init__(self, modes, quiet: bool = False, stream=None):
         self.quiet = quiet
         self.stream = sys.stderr if stream is None else stream
-        self.seconds = COMPILE_SECONDS * len(modes)
-        self.total = sum(COMPILATIONS[m] for m in modes)
+        further = len(modes) - 1
+        self.seconds = max(COMPILE_SECONDS[m] for m in modes) + FURTHER[0] * further
+        self.total = max(COMPILATIONS[m] for m in modes) + FURTHER[1] * further
         self.done = 0
         self.start = time.perf_counter()
         self._quarter = 0
@@ -171,10 +178,11 @@ def ensure_compiled(scenarios, quiet: bool = False, stream=None) -> float:
             progress = CompileProgress(todo, quiet=quiet, stream=stream)
             with _counting(progress):
                 for mode in todo:
+                    began, before = time.perf_counter(), progress.done
                     _one_step(first[mode])
                     _marker(mode).write_text(json.dumps(
-                        {"compile_s": round(time.perf_counter() - start, 2),
-                         "compilations": progress.done}) + "\n")
+                        {"compile_s": round(time.perf_counter() - began, 2),
+                         "compilations": progress.done - before}) + "\n")
             progress.close()
     for mode in set(cold) - set(todo):  # compiled by another process while we waited
         _one_step(first[mode])
