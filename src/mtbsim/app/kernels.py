@@ -46,9 +46,15 @@ def cache_folder() -> Path:
 
 
 def _marker(mode: str) -> Path:
+    """The marker of a mode's compiled kernels, named by every version they depend on
+    (also where ``NUMBA_CACHE_DIR`` is set to a folder not keyed by the sources)."""
     import numba
 
-    return cache_folder() / f"mtbsim-{__version__}-{mode}-numba{numba.__version__}.ready"
+    from mtbsim._kernel_cache import kernel_source_hash
+
+    name = (f"mtbsim-{__version__}-{kernel_source_hash()[:16]}-{mode}-"
+            f"numba{numba.__version__}.ready")
+    return cache_folder() / name
 
 
 @contextlib.contextmanager
@@ -148,7 +154,7 @@ def _loaded(mode: str) -> bool:
     from mtbsim.simulate import closed_loop, swimmer_run
 
     entry = closed_loop.advance if mode == "closed-loop" else swimmer_run.advance
-    return bool(entry.overloads)
+    return bool(getattr(entry, "overloads", True))  # a plain function: jit disabled
 
 
 def _one_step(scenario: Scenario) -> None:
