@@ -7,6 +7,7 @@ import logging
 import numpy as np
 import pytest
 
+from mtbsim import load_scenario
 from mtbsim.simulate import hydro_cache
 
 STUDY = """\
@@ -67,3 +68,31 @@ def test_a_tail_length_study_builds_each_new_shape_once_on_the_workers(tmp_path,
     assert (res.runs["status"] == "ok").all()
     speeds = res.runs.sort_values("swimmer.tail_length")["mean_speed_m_s"].to_numpy()
     assert np.all(np.isfinite(speeds)) and len(set(speeds)) == 3
+
+
+def test_mtbsim_run_builds_a_new_shape_once_before_its_runs(tmp_path, monkeypatch, capfd):
+    """Two runs of one new shape: the table is built once, in the parent, after a line
+    with its expected time (issue 16: it was built inside each run, unannounced)."""
+    from mtbsim.app.cli import main
+
+    monkeypatch.setenv("MTBSIM_CACHE_DIR", str(tmp_path / "cache"))
+    real = hydro_cache.node_samples
+    calls = []
+
+    def cheap(job):
+        calls.append(job)
+        out = real((job[0], 4, np.inf, 0.0)).copy()
+        if np.isfinite(job[2]):
+            out[:, :36] *= 1.0 + 0.5 / (1.0 + job[2])
+        return out
+
+    monkeypatch.setattr(hydro_cache, "node_samples", cheap)
+    monkeypatch.setattr(hydro_cache.os, "cpu_count", lambda: 1)  # in process: counted
+    code = main(["run", "msr1-wall", "msr1-bulk", "--duration", "0.01", "--quiet",
+                 "--out", str(tmp_path / "out"), "--set", "swimmer.tail_length=5.5e-6"])
+    err = capfd.readouterr().err
+    assert code == 0
+    shape = load_scenario("msr1-wall", **{"swimmer.tail_length": 5.5e-6}).swimmer
+    assert len(calls) == len(hydro_cache.table_jobs(hydro_cache.geometry_of(shape), 6))
+    assert err.count("building its hydrodynamic table once") == 1
+    assert "reference solves, about" in err

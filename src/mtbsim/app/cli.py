@@ -465,6 +465,7 @@ def _run(sources, out: Path, assignments, duration, figures: bool, jobs: int, st
         if not allow_large:
             _check_disk(scenarios, out)
         try:
+            _build_tables(scenarios)
             # once per machine, here: the forked workers inherit the loaded kernels
             compile_s = ensure_compiled(scenarios, quiet=quiet)
             _announce_long_runs(scenarios)
@@ -476,6 +477,19 @@ def _run(sources, out: Path, assignments, duration, figures: bool, jobs: int, st
                 remove_scratch(target)
     if errors:
         raise _RunsFailed(errors)
+
+
+def _build_tables(scenarios) -> None:
+    """Build the hydrodynamic table of each new cell shape once, here, before the runs
+    (they would each build it); a line gives the expected time first. A shape whose
+    table cannot be built is left to its run, which fails with one line naming it."""
+    from mtbsim.simulate.hydro_cache import HydroTableError, load_or_build, missing_tables
+
+    for geometry, resolution in missing_tables(scenarios):
+        try:
+            load_or_build(geometry, resolution, workers=min(2, os.cpu_count() or 1))
+        except HydroTableError:
+            pass
 
 
 class _RunsFailed(Exception):
