@@ -238,20 +238,29 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
+_ASCII_UNITS = str.maketrans({"µ": "u", "μ": "u", "°": "deg", "Ω": "Ohm", "²": "2",
+                              "³": "3", "·": "_", "×": "_"})
+"""Unit symbols outside ASCII, as a run name spells them (the prefix must not vanish)."""
+
+
 def variant_name(base: str, assignments: list[str]) -> str:
     """The result name of a run with ``--set`` overrides and no name of its own.
 
-    ``base__key_value__key_value`` with every run of characters other than letters,
-    digits, ``.``, ``-`` and ``_`` replaced by ``_``, e.g. ``paper-i`` with
-    ``arm.magnet_height=0.1`` gives ``paper-i__arm.magnet_height_0.1``. A name longer
-    than the limit becomes ``base__`` and 12 hex digits of a hash of the overrides.
+    ``base__key_value__key_value`` with the unit symbols spelt in ASCII (``µ`` as
+    ``u``, ``°`` as ``deg``, ``Ω`` as ``Ohm``, ``²`` as ``2``) and every other run of
+    characters other than letters, digits, ``.``, ``-`` and ``_`` replaced by ``_``,
+    e.g. ``paper-i`` with ``arm.magnet_height=0.1`` gives
+    ``paper-i__arm.magnet_height_0.1`` and ``swimmer.head_semi_major="1.5 µm"``
+    ``..._1.5_um``. A name longer than the limit becomes ``base__`` and 12 hex digits
+    of a hash of the overrides.
     """
     from mtbsim.model.scenario import NAME_LENGTH
 
     parts = [base]
     for text in assignments:
         key, raw = (s.strip() for s in text.split("=", 1))
-        parts.append(re.sub(r"[^A-Za-z0-9._-]+", "_", f"{key}={raw}").strip("_"))
+        ascii_text = f"{key}={raw}".translate(_ASCII_UNITS)
+        parts.append(re.sub(r"[^A-Za-z0-9._-]+", "_", ascii_text).strip("_"))
     name = "__".join(parts)
     if len(name) > NAME_LENGTH:
         digest = hashlib.sha256("\n".join(assignments).encode()).hexdigest()[:12]
@@ -349,7 +358,9 @@ def _run_one(scenario, target: Path, figures: bool, force: bool, quiet: bool = T
     from mtbsim.app.progress import RunProgress
     from mtbsim.app.result import staged
 
-    bar = RunProgress(scenario.name, scenario.simulation.duration, quiet=quiet)
+    # no summary of its own: the line returned here is the run's one summary
+    bar = RunProgress(scenario.name, scenario.simulation.duration, quiet=quiet,
+                      summary=False)
     with staged(target, force) as folder:
         result = simulate(scenario, stream_to=folder / "result.nc", progress=bar.update)
         bar.close()
@@ -357,8 +368,9 @@ def _run_one(scenario, target: Path, figures: bool, force: bool, quiet: bool = T
         result.close()
     m = result.metrics
     lost = f" (lost: {m['message']})" if m.get("status") == "lost" else ""
-    return (f"{scenario.name}: {m['simulated_time_s']:.3g} s simulated in "
-            f"{result.provenance['wall_time_s']:.3g} s -> {target}{lost}")
+    simulated, wall = m["simulated_time_s"], result.provenance["wall_time_s"]
+    return (f"{scenario.name}: {simulated:.3g} s simulated in {wall:.3g} s "
+            f"({simulated / max(wall, 1e-9):.3g}× real time) -> {target}{lost}")
 
 
 def _worker_signals() -> None:
@@ -411,6 +423,8 @@ def _execute(scenarios, targets, figures: bool, force: bool, jobs: int, stop,
                 print(future.result(), flush=True)
             except (*run_errors(), BrokenProcessPool) as exc:
                 errors.append(f"{scenario.name}: {_message(exc)}")
+            except Exception as exc:  # anything else of one run must not stop the others
+                errors.append(f"{scenario.name}: {type(exc).__name__}: {exc}")
             batch.update()
     except BaseException:  # interrupted: stop the workers now
         for child in multiprocessing.active_children():
@@ -454,11 +468,12 @@ def _run(sources, out: Path, assignments, duration, figures: bool, jobs: int, st
             for target in targets:
                 remove_scratch(target)
     if errors:
-        raise _RunsFailed(errors)
+        raise _RunsFailed(errors, len(scenarios))
 
 
 class _RunsFailed(Exception):
-    """Some runs failed; the others are saved."""
+    """Some runs failed (``args``: their error lines and the number of runs); the others
+    are saved."""
 
 
 class Interrupted(BaseException):
@@ -619,9 +634,10 @@ def _sweep(args) -> None:
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``mtbsim`` command; returns the exit status.
 
-    Exit status: 0 done; 2 bad input, an output that cannot be written, or a failed
-    run (one line each on stderr); for ``run``, 128 + the signal number (130 Ctrl-C,
-    143 SIGTERM) when interrupted, after removing the unfinished results.
+    Exit status: 0 done; 1 some runs failed (one line each on stderr and a count; the
+    other runs are saved); 2 bad input or an output that cannot be written (one line on
+    stderr); 128 + the signal number (130 Ctrl-C, 143 SIGTERM) when interrupted: ``run``
+    removes the unfinished results, ``study`` and ``tune`` keep the finished runs.
     """
     args = _parser().parse_args(argv)
     stop = _Stop() if args.command in ("run", "run-main") else None
@@ -630,8 +646,12 @@ def main(argv: list[str] | None = None) -> int:
     except run_errors() as exc:
         print(f"mtbsim: error: {_message(exc)}", file=sys.stderr)
     except _RunsFailed as exc:
-        for line in exc.args[0]:
+        errors, total = exc.args
+        for line in errors:
             print(f"mtbsim: error: {line}", file=sys.stderr)
+        saved = "" if len(errors) == total else "; the others are saved"
+        print(f"mtbsim: {len(errors)} of {total} runs failed{saved}", file=sys.stderr)
+        return 1
     except Interrupted as exc:
         print(f"mtbsim: interrupted by {signal.Signals(exc.signum).name}; unfinished "
               "results removed", file=sys.stderr)

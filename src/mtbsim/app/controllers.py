@@ -46,7 +46,11 @@ def load_controller(scenario: Scenario):
         takes_scenario = bool(inspect.signature(cls).parameters)
     except (TypeError, ValueError):
         takes_scenario = False
-    controller = cls(scenario) if takes_scenario else cls()
+    try:
+        controller = cls(scenario) if takes_scenario else cls()
+    except Exception as exc:  # the user's constructor
+        raise ConfigError(f"{key}: {spec!r} failed to start: "
+                          f"{type(exc).__name__}: {exc}") from None
     for method in ("reset", "__call__"):
         if not callable(getattr(controller, method, None)):
             raise ConfigError(f"{key}: {spec!r} has no {method}() method")

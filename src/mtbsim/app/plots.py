@@ -340,6 +340,10 @@ def plot_saved(directory, out=None, fmt: str = "png", dpi: float = 100,
             and any(out.iterdir())):
         raise OutputError(f"{out}: exists and is not empty; --force writes the figures "
                           "into it (replacing files of the same name)")
+    from mtbsim.app.result import record_files
+
     out.mkdir(parents=True, exist_ok=True)
-    return save_figures(result.series(), out, scenario=result.scenario, fmt=fmt, dpi=dpi,
-                        inset=inset)
+    files = save_figures(result.series(), out, scenario=result.scenario, fmt=fmt, dpi=dpi,
+                         inset=inset)
+    record_files(out, [f.name for f in files])  # in a result folder: mtbsim's own files
+    return files

@@ -34,10 +34,15 @@ class RunProgress:
         No bar and no summary.
     stream : file, optional
         Default ``sys.stderr``.
+    summary : bool
+        Print the summary line of a long run without a terminal (False where the
+        caller prints its own line for the run).
     """
 
-    def __init__(self, name: str, duration: float, quiet: bool = False, stream=None):
+    def __init__(self, name: str, duration: float, quiet: bool = False, stream=None,
+                 summary: bool = True):
         self.name, self.duration, self.quiet = name, duration, quiet
+        self.summary = summary
         self.stream = sys.stderr if stream is None else stream
         self.start = time.perf_counter()
         self.done = 0.0
@@ -69,7 +74,7 @@ class RunProgress:
         elapsed = time.perf_counter() - self.start
         if self._bar is not None:
             self._bar.close()
-        elif not self.quiet and elapsed >= DELAY:
+        elif self.summary and not self.quiet and elapsed >= DELAY:
             print(f"{self.name}: {self.done:.3g} s simulated in {elapsed:.3g} s "
                   f"({self.factor():.3g}× real time)", file=self.stream, flush=True)
 

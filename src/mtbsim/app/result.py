@@ -6,7 +6,9 @@ Saving follows three rules:
 
 - A folder that exists and is not empty is never touched unless asked
   (``overwrite=True``, ``mtbsim run --force``), and even then only when it holds an
-  mtbsim result (the marker) and nothing but the files that result lists.
+  mtbsim result (the marker) and nothing but the files that result lists (the files
+  that ``plot``, ``export``, ``animate`` and ``report`` write into it are added to the
+  list, :func:`record_files`).
 - The files are written into a scratch folder ``.NAME.run.XXXXXXXX`` beside the target
   and moved in place at the end (an existing result is exchanged with it in one
   ``renameat2`` call where the file system supports it, else by two renames), so an
@@ -170,6 +172,21 @@ def check_target(directory: str | Path, overwrite: bool = False) -> None:
     if extra:
         raise OutputError(f"{target}: holds files mtbsim did not write "
                           f"({', '.join(extra)}); not replaced")
+
+
+def record_files(folder: str | Path, names) -> None:
+    """Add files that mtbsim wrote into a result folder after the run (``plot``,
+    ``export``, ``animate``, ``report``) to its marker, so that ``--force`` may replace
+    the folder; a folder without a valid marker is left alone."""
+    folder = Path(folder)
+    listed = _listed_files(folder)
+    if listed is None or set(names) <= listed:
+        return
+    marker = json.loads((folder / MARKER).read_text())
+    marker["files"] = sorted(listed | set(names))
+    tmp = folder / f"{MARKER}.{os.getpid()}.tmp"
+    tmp.write_text(json.dumps(marker, indent=2) + "\n")
+    os.replace(tmp, folder / MARKER)
 
 
 def _write_marker(folder: Path) -> None:

@@ -40,7 +40,10 @@ def output_path(path, default: Path, suffixes: tuple[str, ...], force: bool) -> 
 @contextmanager
 def atomic(path: Path):
     """Yield a temporary path beside ``path``, moved onto it when the block succeeds
-    (removed when it fails): readers never see a half-written file."""
+    (removed when it fails): readers never see a half-written file. A file written into
+    a result folder is added to its marker (``mtbsim run --force`` may replace it)."""
+    from mtbsim.app.result import record_files
+
     path.parent.mkdir(parents=True, exist_ok=True)
     # a fresh name (not mkstemp, whose file is private): the file gets the usual mode
     tmp = path.with_name(f".{path.stem}.{os.getpid()}.{secrets.token_hex(4)}{path.suffix}")
@@ -49,3 +52,4 @@ def atomic(path: Path):
         tmp.replace(path)
     finally:
         tmp.unlink(missing_ok=True)
+    record_files(path.parent, [path.name])

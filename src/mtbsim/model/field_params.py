@@ -7,6 +7,11 @@ from pydantic import Field, model_validator
 from mtbsim.model.records import Finite, Quantity, Record, Vector3
 from mtbsim.physics.magnet import MU0
 
+REMANENCE_MAX = 2.5
+"""Upper bound of a remanence, T: no permanent magnet exceeds the saturation
+polarisation of the strongest ferromagnet, Fe65Co35 (mu0 M_s ~2.45 T; Coey, Magnetism
+and Magnetic Materials, 2010); NdFeB reaches ~1.5 T, Nd2Fe14B's own limit is 1.61 T."""
+
 
 class Magnet(Record):
     """A uniformly magnetised cuboid permanent magnet (default: the paper's N52 cube)."""
@@ -16,7 +21,8 @@ class Magnet(Record):
     cm)."""
     remanence: Quantity("magnetic_flux_density", gt=0) = 1.45
     """Remanence B_r, T; magnetisation M = B_r / mu0. N52 grade: 1.42-1.48 T
-    (vendor grade tables, NOTES): the mid value."""
+    (vendor grade tables, NOTES): the mid value. At most 2.5 T (no permanent magnet
+    exceeds the saturation of Fe-Co, ~2.45 T)."""
     density: Quantity("density", gt=0) = 7500.0
     """Density, kg/m^3 (N52 vendor tables, NOTES)."""
     direction: tuple[Finite, Finite, Finite] = (-1.0, 0.0, 0.0)
@@ -26,6 +32,10 @@ class Magnet(Record):
 
     @model_validator(mode="after")
     def _check(self):
+        if self.remanence > REMANENCE_MAX:
+            raise ValueError(f"remanence: {self.remanence:g} T exceeds what any permanent "
+                             f"magnet reaches (at most {REMANENCE_MAX:g} T; N52 NdFeB "
+                             "~1.45 T)")
         if sum(d * d for d in self.direction) == 0.0:
             raise ValueError("direction: must not be the zero vector")
         return self

@@ -36,8 +36,9 @@ class Sensing(Record):
     exposure: Quantity("time", ge=0) = 0.01
     """Exposure time of a frame, s (at most one frame interval). Estimate."""
     latency: Quantity("time", ge=0) = 0.03
-    """Delay from the end of the exposure to the controllers, s. Estimate: read-out
-    plus image processing of a tracking rig."""
+    """Delay from the end of the exposure to the controllers, s, shorter than
+    ``simulation.duration``. Estimate: read-out plus image processing of a tracking
+    rig."""
     position_noise: Quantity("length", ge=0) = 0.2e-6
     """Standard deviation of each measured horizontal coordinate, m. Estimate:
     centroid tracking at ~0.1 um/pixel."""

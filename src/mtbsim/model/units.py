@@ -12,7 +12,8 @@ a dimension of its own (``[angle]``) instead of a pure number. Otherwise a rotat
 rate of ``"130 Hz"`` would become 130 rad/s, when it means 130 turns per second
 (816.8 rad/s). A rate given without an angle (``Hz``, ``1/s``) is read as turns per
 unit time where the parameter is an angular rate, and an angular rate (``rpm``) given
-where a parameter is a frequency counts turns.
+where a parameter is a frequency counts turns. A temperature may be given on an offset
+scale (``"25 degC"``, ``"77 degF"``: 298.15 K); no other quantity takes one.
 
 pint is imported (~0.3 s) and its registry built only when a value carries a unit;
 the parsed definitions are cached in the user's cache folder (``platformdirs``:
@@ -157,6 +158,19 @@ def _parse(value: str, unit: str):
         raise ValueError(f"unknown unit {unit!r} in {value!r}") from None
 
 
+def _offset_to_si(ureg, number: float, parsed, target, value: str,
+                  dimension: str) -> float:
+    """A value in an offset unit (``"25 degC"``, ``"77 degF"``): converted as a point on
+    the scale (25 degC -> 298.15 K), allowed only for a temperature."""
+    if dimension != "temperature":
+        raise ValueError(f"cannot read {value!r}: give an absolute unit "
+                         f"({DIMENSIONS[dimension].symbol})")
+    try:
+        return float(ureg.Quantity(number, parsed.units).to(target).magnitude)
+    except Exception:  # pint: a compound of offset units, or another dimension
+        raise ValueError(f"expected {DIMENSIONS[dimension].words}, got {value!r}") from None
+
+
 def to_si(value, dimension: str) -> float:
     """Convert a number (SI) or a ``"<number> <unit>"`` string to an SI float.
 
@@ -190,8 +204,7 @@ def to_si(value, dimension: str) -> float:
     try:
         quantity = 1.0 * parsed  # the unit alone: its factor to SI is exact where it can be
     except TypeError:  # pint refuses arithmetic on offset units (degC, degF)
-        raise ValueError(f"cannot read {value!r}: give an absolute unit "
-                         f"({DIMENSIONS[dimension].symbol})") from None
+        return _offset_to_si(ureg, number, parsed, target, value, dimension)
     if "[time]" in target.dimensionality:  # rates: a turn is the angle of one cycle
         turn = ureg.Unit("turn")
         if quantity.dimensionality * turn.dimensionality == target.dimensionality:
@@ -201,11 +214,46 @@ def to_si(value, dimension: str) -> float:
     if quantity.dimensionality != target.dimensionality:
         raise ValueError(f"expected {DIMENSIONS[dimension].words}, got "
                          f"{_words(ureg, quantity.dimensionality)} ({value!r})")
-    factor = float(quantity.to(target).magnitude)
-    # a power of ten is applied in decimal, so that "50 us" is the same float as 5e-5
-    # and "0.8 um" as 0.8e-6 (multiplying by the inexact 1e-6 is off by an ulp)
+    return _scaled(match.group(1), float(quantity.to(target).magnitude))
+
+
+def _scaled(number: str, factor: float) -> float:
+    """``number * factor``, with a power of ten applied in decimal, so that "50 us" is
+    the same float as 5e-5 and "0.8 um" as 0.8e-6 (multiplying by the inexact 1e-6 is
+    off by an ulp)."""
     if factor > 0.0:
         k = round(math.log10(factor))
         if abs(10.0**k - factor) <= 4e-16 * factor:
-            return float(Decimal(match.group(1)).scaleb(k))
-    return number * factor
+            return float(Decimal(number).scaleb(k))
+    return float(number) * factor
+
+
+def to_unit(value, unit: str) -> float:
+    """Convert a number (taken as already in ``unit``) or a ``"<number> <unit>"`` string
+    to ``unit``, an SI unit in pint's syntax (``"m/s"``, ``"J"``, ``"1"``) that need not
+    be the unit of a :data:`DIMENSIONS` entry (a metric's unit, say).
+
+    Raises
+    ------
+    ValueError
+        When the string cannot be parsed or its unit is not convertible to ``unit``.
+    """
+    if isinstance(value, bool):
+        raise ValueError(f"expected a number, got {value!r}")
+    if isinstance(value, int | float):
+        return float(value)
+    if not isinstance(value, str):
+        raise ValueError(f"expected a number or a quantity string, got {value!r}")
+    match = _QUANTITY.match(value)
+    if match is None:
+        raise ValueError(f"cannot read {value!r} as '<number> <unit>'")
+    if match.group(2) == "":
+        return float(match.group(1))
+    ureg, parsed = _parse(value, match.group(2))
+    target = ureg.Unit("dimensionless" if unit == "1" else unit)
+    try:
+        factor = float((1.0 * parsed).to(target).magnitude)
+    except Exception:  # pint: another dimension (DimensionalityError) or an offset unit
+        raise ValueError(f"expected a value in {unit} (or a unit convertible to it), "
+                         f"got {value!r}") from None
+    return _scaled(match.group(1), factor)

@@ -21,8 +21,8 @@ from mtbsim.simulate.thermal import make_noise
 
 
 class SimulationError(RuntimeError):
-    """A run whose state stopped being finite (a step too large for the parameters) or
-    whose energy balance does not close."""
+    """A run whose state stopped being finite (a step too large for the parameters),
+    whose energy balance does not close, or whose Python controller raised."""
 
 
 ENERGY_BALANCE_TOLERANCE = 1e-6
@@ -230,7 +230,17 @@ class Run:
             raise ValueError("control.kind = 'python' needs a controller object")
         plant = Plant(self.scenario, record=True)
         obs = plant.reset()
-        controller.reset()
+        spec = self.scenario.control.controller or type(controller).__name__
+
+        def call(name, method, *args):
+            try:
+                return method(*args)
+            except Exception as exc:  # the user's code: one line, the run fails
+                raise SimulationError(
+                    f"the controller {spec} raised {type(exc).__name__}: {exc} (in "
+                    f"{name}() at t = {plant.time:.6g} s)") from exc
+
+        call("reset", controller.reset)
         self.state = plant.S
         pending = [plant.chunk()]  # the row at t = 0
 
@@ -251,7 +261,7 @@ class Run:
                     pending.pop(0)
                 if plant.done:
                     return rows, True
-                obs, _ = plant.step(controller(obs))
+                obs, _ = plant.step(call("__call__", controller, obs))
                 pending.append(plant.chunk())
 
         self._advance = advance

@@ -26,7 +26,7 @@ from pydantic import BaseModel
 
 from mtbsim.app.config import ConfigError, load_scenario
 from mtbsim.model.scenario import Scenario
-from mtbsim.model.units import DIMENSIONS, to_si
+from mtbsim.model.units import DIMENSIONS, to_si, to_unit
 
 DESIGNS = ("grid", "random", "lhs", "sobol", "morris")
 """Design kinds: full factorial, Monte Carlo, Latin hypercube, Saltelli (Sobol), Morris."""
@@ -339,6 +339,13 @@ def _thresholds(table: dict) -> dict:
         if len(spec) != 1:
             _fail(where, "give one of below, above")
         (side, value), = spec.items()
+        if isinstance(value, str):  # a quantity: in the metric's SI unit
+            from mtbsim.app.studies.store import metric_unit
+
+            try:
+                value = to_unit(value, metric_unit(metric))
+            except ValueError as exc:
+                _fail(f"{where}.{side}", str(exc))
         out[metric] = (side, _number(value, f"{where}.{side}"))
     return out
 
