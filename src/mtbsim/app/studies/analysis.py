@@ -24,6 +24,11 @@ from mtbsim.app.studies.store import BOOK_COLUMNS, STATUS_OK, metric_unit
 QUANTILES = (0.05, 0.25, 0.5, 0.75, 0.95)
 """Quantiles reported by the Monte Carlo analysis."""
 
+SOBOL_WIDE = 0.1
+"""Half-width of a 95 % confidence interval of a Sobol index above which the analysis
+warns. Estimate: with indices in [0, 1], an interval of ±0.1 no longer ranks inputs of
+similar weight (the Ishigami test reaches ±0.05 with N = 1024)."""
+
 
 def metric_columns(study: Study, runs: pd.DataFrame) -> list[str]:
     """The numeric metric columns of a runs table."""
@@ -43,6 +48,26 @@ def sobol_indices(study: Study, runs: pd.DataFrame, metric: str) -> dict:
     return {inp.key: {"S1": float(res["S1"][i]), "S1_conf": float(res["S1_conf"][i]),
                       "ST": float(res["ST"][i]), "ST_conf": float(res["ST_conf"][i])}
             for i, inp in enumerate(study.inputs)}
+
+
+def sobol_warnings(study: Study, indices: dict) -> list[str]:
+    """One line per metric whose Sobol intervals are wide (:data:`SOBOL_WIDE`) or whose
+    indices leave [0, 1] by more than their interval: the estimate is noise."""
+    out = []
+    for metric, table in indices.items():
+        widest = max(((v[f"{n}_conf"], n, key) for key, v in table.items()
+                      for n in ("S1", "ST")), default=None)
+        outside = [f"{n} of {key} = {v[n]:.3g}" for key, v in table.items()
+                   for n in ("S1", "ST")
+                   if v[n] + v[f"{n}_conf"] < 0 or v[n] - v[f"{n}_conf"] > 1]
+        if widest is None or not (widest[0] > SOBOL_WIDE or outside):
+            continue
+        conf, name, key = widest
+        text = (f"sobol: {metric}: wide 95 % confidence intervals with N = "
+                f"{study.samples} base samples (largest ±{conf:.2g}, {name} of {key}")
+        text += f"; outside [0, 1]: {', '.join(outside)})" if outside else ")"
+        out.append(text + "; raise design.samples (a power of two, e.g. 512 or more)")
+    return out
 
 
 def morris_indices(study: Study, runs: pd.DataFrame, metric: str) -> dict:
@@ -187,6 +212,8 @@ def analyse_study(study: Study, runs: pd.DataFrame, directory: Path) -> dict:
             indices = {m: fn(study, runs, m) for m in metrics
                        if np.isfinite(runs[m].to_numpy(float)).all()}
             out[study.design] = indices
+            if study.design == "sobol":
+                out["warnings"] = sobol_warnings(study, indices)
             cols = (["S1", "S1_conf", "ST", "ST_conf"] if study.design == "sobol"
                     else ["mu", "mu_star", "sigma", "mu_star_conf"])
             rows = [[m, k, *(v[c] for c in cols)] for m, t in indices.items()

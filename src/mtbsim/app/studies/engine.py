@@ -4,12 +4,14 @@ With no scheduler address a :class:`~dask.distributed.LocalCluster` of one proce
 per core (one thread each: the compiled loops are single-threaded) starts and stops
 with the study; with ``scheduler="tcp://HOST:PORT"`` the same tasks go to an
 existing cluster. A :class:`KernelWarmup` worker plugin loads the compiled kernels
-once per worker (a one-step run of each mode), never per task. A task lost with a
-killed worker is rescheduled by Dask's scheduler (``distributed.scheduler.
-allowed-failures``); the client writes each row once, when the task's result arrives.
+once per worker (a one-step run of each mode), never per task; a worker killed during
+the warm-up is replaced and warms up then. A task lost with a killed worker is
+rescheduled by Dask's scheduler (``distributed.scheduler.allowed-failures``); the
+client writes each row once, when the task's result arrives.
 """
 
 import contextlib
+import dataclasses
 import hashlib
 import json
 import math
@@ -33,6 +35,7 @@ from mtbsim.app.studies.store import (
     STATUS_FAILED,
     STATUS_OK,
     RunStore,
+    claim,
     metric_unit,
 )
 from mtbsim.app.study import flatten
@@ -79,12 +82,38 @@ def scenario_id(scenario: Scenario) -> str:
     return hashlib.sha256(scenario_to_toml(scenario).encode()).hexdigest()[:16]
 
 
+def _function_name(evaluate: Callable) -> str:
+    fn = getattr(evaluate, "func", evaluate)  # a functools.partial: its function
+    return f"{getattr(fn, '__module__', '')}.{getattr(fn, '__qualname__', repr(fn))}"
+
+
 def point_id(point: dict, evaluate: Callable) -> str:
     """The run id of a function study's point: a hash of the function's name and the
     inputs."""
-    fn = getattr(evaluate, "func", evaluate)  # a functools.partial: its function
-    name = f"{getattr(fn, '__module__', '')}.{getattr(fn, '__qualname__', repr(fn))}"
-    text = json.dumps({"f": name, "x": point}, sort_keys=True, default=repr)
+    text = json.dumps({"f": _function_name(evaluate), "x": point}, sort_keys=True,
+                      default=repr)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def study_id(study: Study, evaluate: Callable | None = None) -> str:
+    """The hash of a resolved study: what decides its runs and their rows (the base
+    scenario in SI or the evaluated function, the design, the inputs in SI, the kept
+    metrics, the series option, the tuning settings and, for a tuning, the name). Not
+    the batch size or the number of trials, which a resumed study may change."""
+    spec = {
+        "base": (scenario_to_toml(study.base) if evaluate is None
+                 else _function_name(evaluate)),
+        "design": [study.design, study.samples, study.seed, study.levels,
+                   study.second_order],
+        "inputs": [[i.key, i.values, None if i.distribution is None else
+                    [i.distribution.kind, i.distribution.params, i.distribution.relative]]
+                   for i in study.inputs],
+        "metrics": study.metrics, "series": study.series,
+        # a tuning's optuna study is stored under the study's name
+        "tune": None if study.tune is None else
+        {**dataclasses.asdict(study.tune), "trials": None, "name": study.name},
+    }
+    text = json.dumps(spec, sort_keys=True, default=repr)
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
@@ -111,6 +140,23 @@ class KernelWarmup(WorkerPlugin):
 
     def teardown(self, worker=None):
         """Nothing to release."""
+
+
+def warm_up(client, scenarios) -> None:
+    """Register :class:`KernelWarmup` for ``scenarios`` on every worker of ``client``.
+
+    A worker that dies while the plugin is sent (a comm error such as "Stream is
+    closed") does not stop the study: the scheduler has stored the plugin before
+    sending it, so the worker that replaces the dead one runs it when it joins.
+    """
+    import logging
+
+    try:
+        client.register_plugin(KernelWarmup(scenarios), name=KernelWarmup.name)
+    except OSError as exc:  # distributed's CommClosedError, a timeout
+        logging.getLogger(__name__).warning(
+            "a worker was lost during the kernel warm-up (%s); its replacement warms "
+            "up when it joins", exc)
 
 
 def _select(flat: dict, metrics: tuple) -> dict:
@@ -248,8 +294,7 @@ def execute(tasks: list[Task], store: RunStore, study: Study, *, evaluate=None,
         from dask.distributed import as_completed
 
         if evaluate is None:
-            c.register_plugin(KernelWarmup([t.scenario for t in pending]),
-                              name=KernelWarmup.name)
+            warm_up(c, [t.scenario for t in pending])
         bar = _progress(len(pending), progress, study.name)
         futures = c.map(evaluate_batch, batches, evaluate=evaluate, metrics=study.metrics,
                         series_dir=series_dir, pure=False)
@@ -303,7 +348,8 @@ def design_table(tasks: list[Task], store: RunStore) -> pd.DataFrame:
 
 def run_study(study, out: str | Path | None = None, *, scheduler: str | None = None,
               workers: int | None = None, client=None, evaluate: Callable | None = None,
-              progress: bool = True, analyse: bool = True) -> StudyResult:
+              progress: bool = True, analyse: bool = True,
+              force: bool = False) -> StudyResult:
     """Run a study on Dask: every design point once, resuming what is finished.
 
     Parameters
@@ -327,11 +373,17 @@ def run_study(study, out: str | Path | None = None, *, scheduler: str | None = N
         Show a progress bar with an ETA on stderr.
     analyse : bool
         Write the sensitivity (sobol, morris) or uncertainty (random, lhs) analysis.
+    force : bool
+        Replace the outputs of another study in ``out`` (else refused).
 
     Raises
     ------
     ConfigError
         For a bad study, before any run starts.
+    OutputError
+        When ``out`` holds another study's runs and ``force`` is not set: an unchanged
+        study (the same :func:`study_id`) resumes, a changed one never mixes its rows
+        with the old ones.
     """
     if isinstance(study, str | Path):
         study = load_study(study, with_scenario=evaluate is None)
@@ -341,8 +393,9 @@ def run_study(study, out: str | Path | None = None, *, scheduler: str | None = N
     tasks = design_tasks(study, evaluate)
     if evaluate is None:
         _check_metrics(study)
-    store = RunStore(directory)
-    directory.mkdir(parents=True, exist_ok=True)
+    spec = study_id(study, evaluate)
+    claim(directory, spec, study.name, force)
+    store = RunStore(directory, spec)
     if study.source:
         (directory / "study.toml").write_text(study.source, encoding="utf-8")
     series_dir = directory / "runs" if study.series else None

@@ -8,10 +8,13 @@ replaced). Trials are asked for on the client and evaluated by the same task fun
 as a study, as many in flight as the cluster has worker threads (plus one each), and
 their rows go to ``DIR/runs.parquet`` like any study's.
 
-Outputs: ``front.csv`` (the Pareto front), ``pareto.png`` (every trial, the front and
-the reference scenarios) and, for each reference scenario, the front member that beats
-it on every objective by the largest worst-case factor, as a resolved scenario file
-``chosen/<base>-tuned-vs-<reference>.toml``.
+Outputs: ``front.csv`` (the Pareto front, one row per distinct gain set),
+``pareto.png`` (every trial, the front and the reference scenarios) and, for each
+reference scenario, the front member that beats it on every objective by the largest
+worst-case factor, as a resolved scenario file ``chosen/<base>-tuned-vs-<reference>.toml``;
+``chosen.json`` records for every reference what was chosen, or that nothing beats it.
+A reference whose gains lie outside the tuned ranges is still compared, but cannot
+seed the search: :attr:`TuneResult.warnings` says so.
 """
 
 import json
@@ -21,29 +24,42 @@ from pathlib import Path
 
 import numpy as np
 from matplotlib.figure import Figure
+from matplotlib.ticker import (
+    LogFormatterSciNotation,
+    LogLocator,
+    MaxNLocator,
+    NullFormatter,
+)
 
 from mtbsim.app.config import ConfigError, load_scenario, scenario_to_toml
 from mtbsim.app.studies.engine import (
-    KernelWarmup,
     Task,
     dask_client,
     evaluate_batch,
     scenario_id,
+    study_id,
+    warm_up,
 )
 from mtbsim.app.studies.spec import Study, load_study, lookup, parse_study
-from mtbsim.app.studies.store import STATUS_OK, RunStore, metric_unit
+from mtbsim.app.studies.store import STATUS_OK, RunStore, claim, metric_unit
 
 
 @dataclass
 class TuneResult:
     """What :func:`run_tuning` returns: the folder, the trials run by this call, the
-    Pareto front (list of dicts), the references' objectives and the chosen files."""
+    Pareto front (list of dicts, one per distinct gain set), the references'
+    objectives, the chosen files (``{reference: {"file", "trial", "values",
+    "reference"}}``), the references that no front member beats (``{reference:
+    objectives}``), the finished trials in the storage and the warnings."""
 
     directory: Path
     executed: int
     front: list = field(default_factory=list)
     references: dict = field(default_factory=dict)
     chosen: dict = field(default_factory=dict)
+    unbeaten: dict = field(default_factory=dict)
+    completed: int = 0
+    warnings: list = field(default_factory=list)
 
 
 def _distributions(study: Study) -> dict:
@@ -94,7 +110,8 @@ def choose(front: list, reference: list) -> dict | None:
 
 
 def pareto_figure(trials, front, references: dict, names, path: Path) -> Path:
-    """Every finished trial, the Pareto front and the reference scenarios (log axes)."""
+    """Every finished trial, the Pareto front and the reference scenarios (log axes
+    where the values span two decades or more)."""
     fig = Figure(figsize=(6.4, 4.6), layout="constrained")
     ax = fig.subplots()
     pts = np.array([t["values"] for t in trials])
@@ -105,11 +122,35 @@ def pareto_figure(trials, front, references: dict, names, path: Path) -> Path:
         ax.plot(fr[:, 0], fr[:, 1], "o-", color="C0", ms=4, label="Pareto front")
     for (name, values), marker in zip(references.items(), "s^vD", strict=False):
         ax.plot(*values[:2], marker, ms=9, color="C3", label=name, mfc="none", mew=2)
-    ax.set(xscale="log", yscale="log", xlabel=f"{names[0]} ({metric_unit(names[0])})",
+    ax.set(xlabel=f"{names[0]} ({metric_unit(names[0])})",
            ylabel=f"{names[1]} ({metric_unit(names[1])})", title="gain tuning")
+    shown = [v[:2] for v in [*(t["values"] for t in trials), *references.values()]]
+    for i, axis in enumerate((ax.xaxis, ax.yaxis)):
+        _ticks(ax, axis, [v[i] for v in shown])
     ax.legend(fontsize=8)
     fig.savefig(path, dpi=110, pil_kwargs={"compress_level": 1})
     return path
+
+
+LOG_SPAN = 100.0
+"""Ratio of the largest to the smallest value above which an axis of ``pareto.png`` is
+logarithmic (labelled at two or more decades); below it, linear."""
+
+
+def _ticks(ax, axis, values) -> None:
+    """Readable ticks: a log axis labelled at the decades only when the values span
+    :data:`LOG_SPAN` or more, else a linear axis with a few scientific labels (the
+    labels of minor log ticks over less than a decade overlap)."""
+    v = np.asarray([x for x in values if x > 0 and math.isfinite(x)])
+    if len(v) and v.max() >= LOG_SPAN * v.min():
+        (ax.set_xscale if axis is ax.xaxis else ax.set_yscale)("log")
+        axis.set_major_locator(LogLocator(base=10, numticks=8))
+        axis.set_major_formatter(LogFormatterSciNotation())
+        axis.set_minor_formatter(NullFormatter())
+    else:
+        axis.set_major_locator(MaxNLocator(5))
+        ax.ticklabel_format(axis="x" if axis is ax.xaxis else "y", style="sci",
+                            scilimits=(-2, 3))
 
 
 def _point(trial, study: Study) -> dict:
@@ -118,7 +159,7 @@ def _point(trial, study: Study) -> dict:
 
 def run_tuning(study, out: str | Path | None = None, *, scheduler: str | None = None,
                workers: int | None = None, client=None, trials: int | None = None,
-               progress: bool = True) -> TuneResult:
+               progress: bool = True, force: bool = False) -> TuneResult:
     """Tune the study's inputs over its ``[tune]`` objectives; resumable.
 
     Parameters
@@ -133,6 +174,9 @@ def run_tuning(study, out: str | Path | None = None, *, scheduler: str | None = 
         Total number of trials (default: the file's ``tune.trials``).
     progress : bool
         Progress bar on stderr.
+    force : bool
+        Replace the outputs of another study in ``out`` (else refused, as for
+        :func:`~mtbsim.app.studies.run_study`; the same study resumes).
     """
     import optuna
     from dask.distributed import as_completed
@@ -154,8 +198,11 @@ def run_tuning(study, out: str | Path | None = None, *, scheduler: str | None = 
                 lookup(sc, key)
             except KeyError:
                 raise ConfigError(f"tune.references: {r} has no {key}") from None
+    warnings = [_outside(r, sc, dists) for r, sc in refs.items()]
+    warnings = [w for w in warnings if w]
     directory = Path(out) if out is not None else Path("results") / study.name
-    directory.mkdir(parents=True, exist_ok=True)
+    spec = study_id(study)
+    claim(directory, spec, study.name, force)
     if study.source:
         (directory / "study.toml").write_text(study.source, encoding="utf-8")
     optuna.logging.set_verbosity(optuna.logging.WARNING)
@@ -172,13 +219,13 @@ def run_tuning(study, out: str | Path | None = None, *, scheduler: str | None = 
             if all(d.low <= params[k] <= d.high for k, d in dists.items()):
                 ostudy.enqueue_trial(params)
     target = trials if trials is not None else study.tune.trials
-    store = RunStore(directory)
+    store = RunStore(directory, spec)
     ref_file = directory / "references.json"
     ref_values = json.loads(ref_file.read_text()) if ref_file.is_file() else {}
     executed = 0
     finished = len(ostudy.get_trials(deepcopy=False, states=(state.COMPLETE, state.FAIL)))
     with dask_client(scheduler, workers, client) as c:
-        c.register_plugin(KernelWarmup([study.base]), name=KernelWarmup.name)
+        warm_up(c, [study.base])
         missing = {r: sc for r, sc in refs.items() if r not in ref_values}
         ref_futures = {r: c.submit(evaluate_batch, [Task(scenario_id(sc), {}, sc)],
                                    metrics=names, pure=False) for r, sc in missing.items()}
@@ -221,7 +268,21 @@ def run_tuning(study, out: str | Path | None = None, *, scheduler: str | None = 
             (row,) = f.result()
             ref_values[r] = _objectives(row, names)
     ref_file.write_text(json.dumps(ref_values, indent=2), encoding="utf-8")
-    return _write_outputs(study, ostudy, directory, names, ref_values, executed)
+    result = _write_outputs(study, ostudy, directory, names, ref_values, executed)
+    result.warnings[:0] = warnings
+    return result
+
+
+def _outside(reference: str, scenario, dists: dict) -> str:
+    """A warning for a reference whose gains lie outside the tuned ranges ('' if
+    none): it is still compared, but cannot be a trial."""
+    out = [f"{k} = {float(lookup(scenario, k)):.6g} not in [{d.low:.6g}, {d.high:.6g}]"
+           for k, d in dists.items() if not d.low <= float(lookup(scenario, k)) <= d.high]
+    if not out:
+        return ""
+    return (f"tune.references: {reference} lies outside the tuned ranges ({'; '.join(out)}):"
+            " it is compared, but the search cannot start from it; widen those inputs to "
+            "hold it")
 
 
 def write_chosen(study: Study, member: dict, folder: Path, reference: str) -> Path:
@@ -249,8 +310,9 @@ def _write_outputs(study, ostudy, directory, names, ref_values, executed) -> Tun
                                  states=(optuna.trial.TrialState.COMPLETE,))
     trials = [{"number": t.number, "params": t.params, "values": list(t.values)}
               for t in complete]
-    front = sorted(({"number": t.number, "params": t.params, "values": list(t.values)}
-                    for t in ostudy.best_trials), key=lambda m: m["values"])
+    front = distinct(sorted(({"number": t.number, "params": t.params,
+                              "values": list(t.values)} for t in ostudy.best_trials),
+                            key=lambda m: (m["values"], m["number"])))
     keys = [i.key for i in study.inputs]
     lines = [",".join(["trial", *(f"{n} [{metric_unit(n)}]" for n in names),
                        *(f"{k} [{i.unit}]" for k, i in zip(keys, study.inputs,
@@ -261,13 +323,36 @@ def _write_outputs(study, ostudy, directory, names, ref_values, executed) -> Tun
     (directory / "front.csv").write_text("\n".join(lines) + "\n", encoding="utf-8")
     refs = {r: v for r, v in ref_values.items() if v is not None}
     pareto_figure(trials, front, refs, names, directory / "pareto.png")
-    chosen = {}
+    chosen, unbeaten, warnings = {}, {}, []
     for r, values in refs.items():
         member = choose(front, values)
         if member is None:
+            unbeaten[r] = values
+            warnings.append(f"no trial beats {r} on every objective "
+                            f"({', '.join(names)}); run more trials (--trials) or "
+                            "widen the ranges")
             continue
         path = write_chosen(study, member, directory / "chosen", r)
         chosen[r] = {"file": str(path), "trial": member["number"],
                      "values": member["values"], "reference": values}
-    (directory / "chosen.json").write_text(json.dumps(chosen, indent=2), encoding="utf-8")
-    return TuneResult(directory, executed, front, refs, chosen)
+    for r, v in ref_values.items():
+        if v is None:
+            warnings.append(f"reference {r} failed or gave a non-finite objective: "
+                            "nothing is compared with it")
+    record = {**chosen, **{r: {"file": None, "beaten": False, "reference": v}
+                           for r, v in unbeaten.items()}}
+    (directory / "chosen.json").write_text(json.dumps(record, indent=2), encoding="utf-8")
+    return TuneResult(directory, executed, front, refs, chosen, unbeaten, len(complete),
+                      warnings)
+
+
+def distinct(front: list) -> list:
+    """The front with one member per gain set: optuna can sample (or be given) the same
+    parameters twice; the lowest trial number is kept."""
+    seen, out = set(), []
+    for m in sorted(front, key=lambda m: m["number"]):
+        key = tuple(sorted(m["params"].items()))
+        if key not in seen:
+            seen.add(key)
+            out.append(m)
+    return sorted(out, key=lambda m: (m["values"], m["number"]))
