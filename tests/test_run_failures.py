@@ -133,9 +133,10 @@ def test_study_thresholds_take_units():
 # -- item 9: one summary line per run; run names keep the micro sign -------------------
 
 def test_a_run_prints_one_summary_line(tmp_path):
-    """Two lines with different times: the progress summary and the run's own."""
+    """Two lines with different times: the progress summary and the run's own (a run
+    longer than progress.DELAY = 2 s without a terminal)."""
     proc = subprocess.run([sys.executable, "-m", "mtbsim.app.cli", "run", "msr1-wall",
-                           "--out", str(tmp_path), "--duration", "0.3", "--no-figures"],
+                           "--out", str(tmp_path), "--duration", "3", "--no-figures"],
                           capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr
     lines = [l for l in (proc.stdout + proc.stderr).splitlines()
