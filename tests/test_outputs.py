@@ -331,9 +331,10 @@ def test_a_failed_run_does_not_stop_the_others(tmp_path, monkeypatch, capsys):
 
     monkeypatch.setattr(api, "Run", BrokenForWall)
     assert main(["run", "msr1-wall", "msr1-bulk", "--out", str(tmp_path), "--jobs", "1",
-                 *SHORT]) == 2
+                 *SHORT]) == 1  # 2 is bad input; a failed run is 1 (issue 20)
     captured = capsys.readouterr()
-    assert _one_error_line(captured.err) == "mtbsim: error: msr1-wall: broken on purpose"
+    assert captured.err.splitlines() == ["mtbsim: error: msr1-wall: broken on purpose",
+                                         "mtbsim: 1 of 2 runs failed; the others are saved"]
     assert "msr1-bulk" in captured.out
     assert sorted(p.name for p in tmp_path.iterdir()) == ["msr1-bulk"]
 

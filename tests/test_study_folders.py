@@ -136,8 +136,8 @@ def test_ctrl_c_on_a_study_is_one_line_and_exit_130(tmp_path):
     """A 30-line KeyboardInterrupt traceback; the terminal sends SIGINT to the whole
     process group (the workers too)."""
     path = tmp_path / "s.toml"
-    path.write_text(STUDY.format(duration=0.5).replace(
-        "[600.0]", str([600.0 + i for i in range(40)])))
+    path.write_text(STUDY.format(duration=1.0).replace(
+        "[600.0]", str([600.0 + i for i in range(100)])))  # ~50 s on 2 idle workers
     out = tmp_path / "out"
     with subprocess.Popen([sys.executable, "-m", "mtbsim.app.cli", "study", str(path),
                            "--out", str(out), "--workers", "2", "--no-progress"],
@@ -158,7 +158,7 @@ def test_ctrl_c_on_a_study_is_one_line_and_exit_130(tmp_path):
     assert "Traceback" not in err and "KeyboardInterrupt" not in err, err
     lines = [line for line in err.splitlines() if line.strip()]
     assert len(lines) == 1 and "interrupted" in lines[0] and str(out) in lines[0], err
-    assert 0 < len(read_runs(out)) < 40
+    assert 0 < len(read_runs(out)) < 100
 
 
 # -- item 6: what `mtbsim tune` says ---------------------------------------------------

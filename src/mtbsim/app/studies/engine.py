@@ -216,15 +216,68 @@ def dask_client(scheduler: str | None = None, workers: int | None = None, client
 
     from dask.distributed import Client, LocalCluster
 
-    if scheduler is not None:
-        with Client(scheduler) as c:
+    with contextlib.ExitStack() as stack:
+        quiet = stack.enter_context(_QuietShutdown())  # exits last: after the cluster
+        if scheduler is None:
+            # ":0": any free port for the scheduler's web server (8787 may be another's)
+            with _workers_ignore_ctrl_c():
+                cluster = LocalCluster(n_workers=workers or default_workers(),
+                                       threads_per_worker=1, processes=True,
+                                       dashboard_address=":0", silence_logs=logging.ERROR)
+            stack.enter_context(cluster)
+        c = stack.enter_context(Client(scheduler if scheduler is not None else cluster))
+        try:
             yield c
+        except KeyboardInterrupt:
+            quiet.silence()
+            raise
+
+
+class _QuietShutdown:
+    """After Ctrl-C, the shutdown of the client and the cluster logs the comms it cuts
+    (tracebacks of "Stream is closed"): :meth:`silence` mutes those loggers until
+    the context exits, when their levels come back."""
+
+    LOGGERS = ("distributed", "tornado.application", "asyncio")
+
+    def __init__(self):
+        import logging
+
+        self._loggers = [logging.getLogger(name) for name in self.LOGGERS]
+        self._levels = None
+
+    def __enter__(self):
+        return self
+
+    def silence(self) -> None:
+        import logging
+
+        self._levels = [log.level for log in self._loggers]
+        for log in self._loggers:
+            log.setLevel(logging.CRITICAL + 1)
+
+    def __exit__(self, *exc) -> None:
+        if self._levels is not None:
+            for log, level in zip(self._loggers, self._levels, strict=True):
+                log.setLevel(level)
+
+
+@contextlib.contextmanager
+def _workers_ignore_ctrl_c():
+    """Start worker processes with SIGINT ignored (they inherit it): Ctrl-C in a
+    terminal reaches the whole process group, and only the client should stop (the
+    workers would each print a traceback). Main thread only; a no-op elsewhere."""
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
         return
-    # ":0": any free port for the scheduler's web server (8787 may be another study's)
-    with LocalCluster(n_workers=workers or default_workers(), threads_per_worker=1,
-                      processes=True, dashboard_address=":0",
-                      silence_logs=logging.ERROR) as cluster, Client(cluster) as c:
-        yield c
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
 
 def design_tasks(study: Study, evaluate) -> list[Task]:
