@@ -449,6 +449,7 @@ def _run(sources, out: Path, assignments, duration, figures: bool, jobs: int, st
         raise ConfigError(f"name: --name names one run, but {len(sources)} scenarios "
                           "were given")
     scenarios = [_load(s, assignments, duration, name) for s in sources]
+    _check_controllers(scenarios)
     targets = _targets(list(sources), scenarios, out)
     with contextlib.ExitStack() as stack:
         for target in targets:
@@ -469,6 +470,16 @@ def _run(sources, out: Path, assignments, duration, figures: bool, jobs: int, st
                 remove_scratch(target)
     if errors:
         raise _RunsFailed(errors, len(scenarios))
+
+
+def _check_controllers(scenarios) -> None:
+    """Import and build each Python controller once before any run: one that does not
+    import or start is bad input (exit 2), not a failed run."""
+    from mtbsim.app.controllers import load_controller
+
+    for scenario in scenarios:
+        if scenario.mode == "closed-loop" and scenario.control.kind == "python":
+            load_controller(scenario)
 
 
 class _RunsFailed(Exception):
