@@ -44,7 +44,7 @@ def test_a_raising_python_controller_fails_only_its_own_run(tmp_path, jobs):
                            "paper-i", "--jobs", jobs, "--out", "out", *SHORT,
                            "--duration", "0.02"],
                           cwd=tmp_path, capture_output=True, text=True, timeout=600)
-    assert proc.returncode == 1, proc.stderr
+    assert proc.returncode == 2, proc.stderr
     assert "Traceback" not in proc.stderr
     errors = [l for l in proc.stderr.splitlines() if l.startswith("mtbsim: error:")]
     assert len(errors) == 1 and errors[0].startswith("mtbsim: error: boom: ")

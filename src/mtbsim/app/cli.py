@@ -645,9 +645,10 @@ def _sweep(args) -> None:
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``mtbsim`` command; returns the exit status.
 
-    Exit status: 0 done; 1 some runs failed (one line each on stderr and a count; the
-    other runs are saved); 2 bad input or an output that cannot be written (one line on
-    stderr); 128 + the signal number (130 Ctrl-C, 143 SIGTERM) when interrupted: ``run``
+    Exit status: 0 done; 2 bad input, an output that cannot be written (one line on
+    stderr) or failed runs (one line each, then a count of several; the others are
+    saved);
+    128 + the signal number (130 Ctrl-C, 143 SIGTERM) when interrupted: ``run``
     removes the unfinished results, ``study`` and ``tune`` keep the finished runs.
     """
     args = _parser().parse_args(argv)
@@ -660,9 +661,9 @@ def main(argv: list[str] | None = None) -> int:
         errors, total = exc.args
         for line in errors:
             print(f"mtbsim: error: {line}", file=sys.stderr)
-        saved = "" if len(errors) == total else "; the others are saved"
-        print(f"mtbsim: {len(errors)} of {total} runs failed{saved}", file=sys.stderr)
-        return 1
+        if total > 1:
+            saved = "" if len(errors) == total else "; the others are saved"
+            print(f"mtbsim: {len(errors)} of {total} runs failed{saved}", file=sys.stderr)
     except Interrupted as exc:
         print(f"mtbsim: interrupted by {signal.Signals(exc.signum).name}; unfinished "
               "results removed", file=sys.stderr)
