@@ -333,7 +333,9 @@ def test_a_failed_run_does_not_stop_the_others(tmp_path, monkeypatch, capsys):
     assert main(["run", "msr1-wall", "msr1-bulk", "--out", str(tmp_path), "--jobs", "1",
                  *SHORT]) == 2
     captured = capsys.readouterr()
-    assert _one_error_line(captured.err) == "mtbsim: error: msr1-wall: broken on purpose"
+    lines = [line for line in captured.err.splitlines() if "compiling" not in line]
+    assert lines == ["mtbsim: error: msr1-wall: broken on purpose",
+                     "mtbsim: 1 of 2 runs failed; the others are saved"], captured.err
     assert "msr1-bulk" in captured.out
     assert sorted(p.name for p in tmp_path.iterdir()) == ["msr1-bulk"]
 
