@@ -106,12 +106,18 @@ def test_the_energy_term_never_pays(monkeypatch):
 
 
 def test_a_cold_kernel_cache_is_announced_through_logging(monkeypatch, caplog):
-    import mtbsim.app.progress as progress
+    import mtbsim.app.kernels as kernels
 
-    monkeypatch.setattr(progress, "cold_cache_notice", lambda modes: "mtbsim: compiling")
+    monkeypatch.setattr(kernels, "is_cold", lambda mode: mode == "closed-loop")
     with caplog.at_level(logging.WARNING, logger="mtbsim"):
         SteerEnv(overrides=SHORT)
-    assert [r.getMessage() for r in caplog.records] == ["mtbsim: compiling"]
+    messages = [r.getMessage() for r in caplog.records]
+    assert len(messages) == 1 and "compiling the kernels (once per machine" in messages[0]
+    monkeypatch.setattr(kernels, "is_cold", lambda mode: False)
+    caplog.clear()
+    with caplog.at_level(logging.WARNING, logger="mtbsim"):
+        SteerEnv(overrides=SHORT)
+    assert not caplog.records
 
 
 @pytest.mark.parametrize("env_id", IDS)

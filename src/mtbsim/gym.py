@@ -207,11 +207,12 @@ class PathFollowEnv(SteerEnv):
 
 def _warn_if_cold() -> None:
     """Warn (logging) when the closed-loop kernels are not yet in numba's cache."""
-    from mtbsim.app.progress import cold_cache_notice
+    from mtbsim.app.kernels import COMPILE_SECONDS, is_cold
 
-    notice = cold_cache_notice(["closed-loop"])
-    if notice is not None:
-        logging.getLogger("mtbsim").warning(notice)
+    if is_cold("closed-loop"):
+        logging.getLogger("mtbsim").warning(
+            "mtbsim: compiling the kernels (once per machine, about %d s on an idle 2-core "
+            "machine); the first step waits for it", COMPILE_SECONDS["closed-loop"])
 
 
 gym.register(id="mtbsim/Steer-v0", entry_point="mtbsim.gym:SteerEnv")

@@ -157,6 +157,12 @@ def _loaded(mode: str) -> bool:
     return bool(getattr(entry, "overloads", True))  # a plain function: jit disabled
 
 
+def is_cold(mode: str) -> bool:
+    """Whether the kernels of ``mode`` are neither in this process nor in the machine's
+    cache (the next run of that mode compiles them)."""
+    return not _loaded(mode) and not _marker(mode).exists()
+
+
 def _one_step(scenario: Scenario) -> None:
     from mtbsim.app.api import _first_steps, _metrics_only
 
