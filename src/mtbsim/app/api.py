@@ -90,12 +90,19 @@ def dataset_attributes(scenario: Scenario, information: dict) -> dict:
             "mode": scenario.mode, "provenance": json.dumps(information)}
 
 
+POPULATION_ROW_BYTES = 200
+"""Bytes on disk per cell and output row of a population (netCDF 56, Parquet ~50,
+CSV ~90)."""
+
+
 def output_bytes(scenario: Scenario) -> int:
     """Size of a run's time series on disk, bytes: rows x bytes per row of its series
     (uncompressed, as written; the file adds chunk rounding and a few kB of metadata)."""
     sim = scenario.simulation
     n_steps, every = step_counts(sim.duration, sim.dt, sim.output_interval)
     rows = n_steps // every + 1  # as in Run
+    if scenario.population is not None:  # tracks in netCDF, Parquet and CSV
+        return rows * scenario.population.size * POPULATION_ROW_BYTES
     series = CLOSED_LOOP_SERIES if scenario.mode == "closed-loop" else SWIMMER_SERIES
     per_row = sum(np.dtype(s.dtype).itemsize * math.prod(len(COORDS[d]) for d in s.dims)
                   for s in series)

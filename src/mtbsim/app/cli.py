@@ -334,6 +334,8 @@ def _announce_long_runs(scenarios) -> None:
 
     for scenario in scenarios:
         sim = scenario.simulation
+        if scenario.population is not None:
+            continue  # its cells report their progress
         if step_counts(sim.duration, sim.dt, sim.output_interval)[0] < LONG_RUN_STEPS:
             continue
         wall = expected_wall_time(scenario)
@@ -349,6 +351,8 @@ def _run_one(scenario, target: Path, figures: bool, force: bool, quiet: bool = T
     from mtbsim.app.progress import RunProgress
     from mtbsim.app.result import staged
 
+    if scenario.population is not None:
+        return _run_population(scenario, target, figures, force, quiet)
     bar = RunProgress(scenario.name, scenario.simulation.duration, quiet=quiet)
     with staged(target, force) as folder:
         result = simulate(scenario, stream_to=folder / "result.nc", progress=bar.update)
@@ -359,6 +363,24 @@ def _run_one(scenario, target: Path, figures: bool, force: bool, quiet: bool = T
     lost = f" (lost: {m['message']})" if m.get("status") == "lost" else ""
     return (f"{scenario.name}: {m['simulated_time_s']:.3g} s simulated in "
             f"{result.provenance['wall_time_s']:.3g} s -> {target}{lost}")
+
+
+def _run_population(scenario, target: Path, figures: bool, force: bool, quiet: bool) -> str:
+    """Simulate a population and write its files (tracks, cells, netCDF, metrics,
+    figures) into its result folder ``target``."""
+    from mtbsim.app.population import simulate_population
+    from mtbsim.app.population_io import write_population
+    from mtbsim.app.progress import BatchProgress
+    from mtbsim.app.result import staged
+
+    bar = BatchProgress(scenario.population.size, what="cells", quiet=quiet)
+    with staged(target, force) as folder:
+        result = simulate_population(scenario, progress=bar.update)
+        bar.close()
+        write_population(result, folder, figures)
+    m = result.metrics
+    return (f"{scenario.name}: {m['cells']} cells x {m['simulated_time_s']:.3g} s simulated "
+            f"in {result.provenance['wall_time_s']:.3g} s -> {target}")
 
 
 def _worker_signals() -> None:

@@ -226,9 +226,14 @@ def build_scenario(tree: dict) -> Scenario:
     tree = copy.deepcopy(tree)
     _apply_species(tree)
     try:
-        return Scenario.model_validate(tree)
+        scenario = Scenario.model_validate(tree)
     except ValidationError as exc:
         raise ConfigError(_message(exc)) from None
+    if scenario.population is not None:
+        from mtbsim.app.population import check_population
+
+        check_population(scenario)
+    return scenario
 
 
 def _expand_gain_set(tree: dict) -> None:

@@ -6,7 +6,7 @@ Every default names its source (the paper, NOTES.md, the maxon catalogue) or say
 
 from typing import Annotated, Literal
 
-from pydantic import Discriminator, Tag, model_validator
+from pydantic import Discriminator, Field, Tag, model_validator
 
 from mtbsim.control.cascade import GAIN_NAMES, PAPER_GAINS_I, PAPER_GAINS_II
 from mtbsim.model.field_params import Magnet
@@ -272,3 +272,6 @@ class Control(Record):
     Default: 100 Hz, a fast microscope camera's frame rate (estimate)."""
     reward: Reward = Reward()
     """python: weights of the reward that the Gymnasium environments return."""
+    track: int = Field(0, ge=0)
+    """With a ``[population]``: the index of the cell the controllers follow (through
+    the camera when one is set); the other cells swim under the same magnet."""

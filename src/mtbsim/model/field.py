@@ -26,6 +26,7 @@ class FieldSpec(NamedTuple):
     R_mag: np.ndarray
     dimension: np.ndarray
     magnetization: np.ndarray
+    background: np.ndarray
 
 
 def yaw_matrix(yaw: float) -> np.ndarray:
@@ -39,7 +40,8 @@ def make_field_spec(field) -> FieldSpec:
     empty1, empty3 = np.zeros(1), np.zeros((1, 3))
     spec = dict(kind=NONE, times=empty1, vectors=empty3, rotation=np.zeros(3),
                 centre=np.zeros(3), R_mag=np.eye(3), dimension=np.ones(3),
-                magnetization=np.zeros(3))
+                magnetization=np.zeros(3),
+                background=np.array(getattr(field, "background", (0.0, 0.0, 0.0)), float))
     if isinstance(field, UniformField):
         spec.update(kind=UNIFORM, times=np.array(field.times, float),
                     vectors=np.array(field.vectors, float))
@@ -59,14 +61,16 @@ def field_at(t, p, spec, B, G):
     """Field ``B`` (T) and gradient ``G`` (T/m, ``G[i,j] = dB_i/dx_j``) at lab point ``p``.
 
     Uniform and rotating fields have zero gradient; a fixed magnet uses the exact
-    cuboid field (eq. 5) in its own frame.
+    cuboid field (eq. 5) in its own frame. The constant ``spec.background`` is added.
     """
     if spec.kind == MAGNET:
         magnet_field_in_lab(p, spec.centre, spec.R_mag, spec.dimension,
                             spec.magnetization, B, G)
+        for i in range(3):
+            B[i] += spec.background[i]
         return
     for i in range(3):
-        B[i] = 0.0
+        B[i] = spec.background[i]
         for j in range(3):
             G[i, j] = 0.0
     if spec.kind == UNIFORM:
@@ -74,8 +78,8 @@ def field_at(t, p, spec, B, G):
         while k + 1 < spec.times.shape[0] and t >= spec.times[k + 1]:
             k += 1
         for i in range(3):
-            B[i] = spec.vectors[k, i]
+            B[i] += spec.vectors[k, i]
     elif spec.kind == ROTATING:
         angle = spec.rotation[2] + spec.rotation[1] * t
-        B[0] = spec.rotation[0] * np.cos(angle)
-        B[1] = spec.rotation[0] * np.sin(angle)
+        B[0] += spec.rotation[0] * np.cos(angle)
+        B[1] += spec.rotation[0] * np.sin(angle)

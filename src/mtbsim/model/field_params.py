@@ -50,13 +50,22 @@ class Magnet(Record):
         return tuple(m * d / n for d in self.direction)
 
 
-class NoField(Record):
-    """No magnetic field."""
+class _Source(Record):
+    """Fields common to every field source."""
+
+    background: Vector3("magnetic_flux_density") = (0.0, 0.0, 0.0)
+    """Constant lab-frame field added to the source's, T (e.g. the Earth's, 25-65 uT
+    at the surface: IGRF-13, Alken et al., Earth Planets Space 2021; an unshielded
+    lab sees it). Uniform: no gradient."""
+
+
+class NoField(_Source):
+    """No magnetic field (besides ``background``)."""
 
     kind: Literal["none"] = "none"
 
 
-class UniformField(Record):
+class UniformField(_Source):
     """A uniform field, piecewise constant in time: ``vectors[i]`` from ``times[i]``."""
 
     kind: Literal["uniform"] = "uniform"
@@ -76,7 +85,7 @@ class UniformField(Record):
         return self
 
 
-class RotatingField(Record):
+class RotatingField(_Source):
     """A uniform field of constant magnitude rotating in the horizontal plane."""
 
     kind: Literal["rotating"] = "rotating"
@@ -88,7 +97,7 @@ class RotatingField(Record):
     """Field direction at t = 0, measured from lab +x, rad."""
 
 
-class FixedMagnet(Record):
+class FixedMagnet(_Source):
     """A cuboid magnet held still at a given pose."""
 
     kind: Literal["magnet"] = "magnet"

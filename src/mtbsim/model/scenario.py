@@ -14,6 +14,7 @@ from pydantic import AfterValidator, Field, model_validator
 from mtbsim.model.arm_params import Arm, Control
 from mtbsim.model.field_params import FieldSource, FixedMagnet, NoField
 from mtbsim.model.hydro_params import Hydro
+from mtbsim.model.population_params import Population
 from mtbsim.model.records import Quantity, Record, Vector3
 from mtbsim.model.rig_params import Noise, Sensing
 from mtbsim.model.swimmer_params import Fluid, Swimmer, Wall
@@ -139,6 +140,9 @@ class Scenario(Record):
 
     noise: Noise = Noise()
     sensing: Sensing = Sensing()
+    population: Population | None = None
+    """Many cells that differ by per-cell draws (``mtbsim.app.population``); the
+    swimmer and initial tables give every undrawn value."""
 
     @model_validator(mode="before")
     @classmethod
@@ -162,7 +166,8 @@ class Scenario(Record):
                 raise ValueError("control: a closed-loop scenario needs a [control] table")
             if not isinstance(self.field, NoField):
                 raise ValueError("field: in closed loop the field comes from the arm's "
-                                 "magnet; remove [field]")
+                                 'magnet; remove [field] (or keep kind = "none" with a '
+                                 "background)")
             if not _whole(self.simulation.dt, self.control.sample_time):
                 raise ValueError(f"simulation.dt: {self.simulation.dt:g} s is not a whole "
                                  "multiple of control.sample_time = "
@@ -179,6 +184,14 @@ class Scenario(Record):
                 f"(swimmer.tail_rate x dt); at most {MAX_TAIL_TURN} rad resolves its "
                 "rotation: reduce dt")
         self._check_geometry()
+        if self.population is not None and self.mode == "closed-loop" and (
+                self.control.track >= self.population.size):
+            raise ValueError(f"control.track: cell {self.control.track} is not in a "
+                             f"population of {self.population.size}")
+        if self.population is not None and self.mode == "closed-loop" and (
+                self.control.kind == "python"):
+            raise ValueError('population: a population runs with control.kind = "paper" '
+                             "(or in swimmer mode)")
         return self
 
     def _check_geometry(self):

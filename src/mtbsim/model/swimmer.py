@@ -57,6 +57,8 @@ class SwimmerConsts(NamedTuple):
     table: np.ndarray
     log_gaps: np.ndarray
     pitches: np.ndarray
+    size_scale: float = 1.0
+    """Length factor of this cell over the table's geometry (:func:`cell_consts`)."""
 
 
 class Workspace(NamedTuple):
@@ -103,6 +105,26 @@ def make_consts(swimmer, fluid, wall, table=None) -> SwimmerConsts:
     )
 
 
+def cell_consts(P: SwimmerConsts, moment: float, tail_rate: float,
+                size: float) -> SwimmerConsts:
+    """The constants of one cell of a population: ``P`` with its own magnetic moment
+    (A m^2), signed tail rate (rad/s) and every length scaled by ``size``.
+
+    Exact Stokes similarity: lengths times ``size`` scale translational resistance by
+    ``size``, the coupling by ``size^2``, rotation by ``size^3``, the propulsive force
+    per rad/s by ``size^2`` and its torque by ``size^3``; the resistive-force model
+    follows from the lengths, the calibrated table (built for ``P``'s geometry) is read
+    at the gap over ``size`` and scaled by ``size_scale`` in :func:`swimmer_resistance`.
+    """
+    s = float(size) * P.size_scale
+    k = float(size)
+    return P._replace(
+        a=P.a * k, b=P.b * k, r_eq=P.r_eq * k, volume=P.volume * k ** 3,
+        helix_radius=P.helix_radius * k, pitch=P.pitch * k, tail_length=P.tail_length * k,
+        filament_radius=P.filament_radius * k, moment=float(moment),
+        tail_rate=float(tail_rate), size_scale=s)
+
+
 def make_workspace(P: SwimmerConsts) -> Workspace:
     """Allocate the scratch arrays for ``P``."""
     n = P.n_segments
@@ -135,18 +157,29 @@ def swimmer_resistance(r, q, phase, P, W):
                         P.filament_radius, P.a, P.chirality, P.tail_rate, P.n_segments,
                         P.mu, P.wall, P.z_wall, P.rft_model, W.Kt, W.prop, W.points)
     if P.hydro_model == HYDRO_CALIBRATED:
-        calibrated_resistance(P.table, P.log_gaps, P.pitches, P.a, P.b, R,
-                              height if P.wall else np.inf, phase, W.hydro, W.K, W.prop)
+        s = P.size_scale  # a population's cell: the table's geometry scaled by s
+        calibrated_resistance(P.table, P.log_gaps, P.pitches, P.a / s, P.b / s, R,
+                              height / s if P.wall else np.inf, phase, W.hydro, W.K,
+                              W.prop)
         scale = P.mu * P.tail_rate  # the table is per unit viscosity and tail rate
-        for i in range(6):
-            W.prop[i] *= scale
-            for j in range(6):
-                W.K[i, j] *= P.mu
+        _similarity(W.K, W.prop, P.mu, scale, s)
     else:
         head_resistance_lab(P.a, P.b, P.r_eq, P.mu, R, height, P.wall, W.K)
         for i in range(6):
             for j in range(6):
                 W.K[i, j] += W.Kt[i, j]
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _similarity(K, prop, mu, scale, s):
+    """Scale the table's ``K`` by ``mu`` and its propulsion by ``scale`` for a cell
+    ``s`` times the table's size: ``K_tt s, K_tr s^2, K_rr s^3``, propulsive force
+    ``s^2``, torque ``s^3`` (Stokes similarity; exact no-ops for ``s = 1``)."""
+    for i in range(6):
+        si = s if i < 3 else s * s
+        prop[i] *= scale * si * s
+        for j in range(6):
+            K[i, j] *= mu * (si * (1.0 if j < 3 else s))
 
 
 @njit(cache=True, error_model="numpy", inline="always")

@@ -29,7 +29,8 @@ def setup(scenario: Scenario):
     specs = tuple(
         FieldSpec(kind=MAGNET, times=np.zeros(1), vectors=np.zeros((1, 3)),
                   rotation=np.zeros(3), centre=np.zeros(3), R_mag=np.eye(3),
-                  dimension=A.dimension, magnetization=A.magnetization)
+                  dimension=A.dimension, magnetization=A.magnetization,
+                  background=np.array(scenario.field.background, float))
         for _ in range(2))
     return P, W, A, joints, specs
 

@@ -289,16 +289,37 @@ def _inputs(table: dict, design: str, base: Scenario | None, scenario: str | Non
         if isinstance(spec, list):
             _fail(where, f"a {design} design takes a distribution table, e.g. "
                   "{low = 1.0, high = 2.0}")
-        spec = {k: _si(v, dim, f"{where}.{k}") if k != "distribution" else v
-                for k, v in spec.items()} if isinstance(spec, dict) else spec
-        dist = _distribution(spec, where)
-        if dist.relative and not isinstance(base_value, int | float):
-            _fail(f"{where}.relative", "needs a numeric base value in the scenario")
-        if design == "morris" and not dist.bounded:
+        inp = _random_input(key, spec, where, base_value, unit, dim)
+        if design == "morris" and not inp.distribution.bounded:
             _fail(f"{where}.distribution", "Morris needs a bounded distribution "
                   "(uniform, loguniform, truncnormal)")
-        inputs.append(Input(key, unit, base_value, distribution=dist))
+        inputs.append(inp)
     return tuple(inputs)
+
+
+def _random_input(key, spec, where, base_value, unit, dim) -> Input:
+    spec = {k: _si(v, dim, f"{where}.{k}") if k != "distribution" else v
+            for k, v in spec.items()} if isinstance(spec, dict) else spec
+    dist = _distribution(spec, where)
+    if dist.relative and not isinstance(base_value, int | float):
+        _fail(f"{where}.relative", "needs a numeric base value in the scenario")
+    return Input(key, unit, base_value, distribution=dist)
+
+
+def distribution_input(base: Scenario, key: str, spec, where: str,
+                       value: tuple | None = None) -> Input:
+    """One input drawn from a distribution table (as a study's ``[inputs]`` entry), for
+    other tables that take the same syntax (``[population.vary]``).
+
+    ``value``: ``(base value, SI unit)`` of a key that is not a scenario key (else
+    looked up in ``base``). ConfigError names ``where``.
+    """
+    if value is None:
+        base_value, unit = resolve_key(base, key, base.name)
+    else:
+        base_value, unit = value
+    dim = next((d for d, u in SI_UNITS.items() if u == unit), None)
+    return _random_input(key, spec, where, base_value, unit, dim)
 
 
 def _int(table: dict, key: str, default: int, where: str, minimum: int = 1) -> int:

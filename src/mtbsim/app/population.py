@@ -1,0 +1,383 @@
+"""A population run: per-cell draws, the population stepper, tracks and metrics.
+
+``population_inputs`` reads the ``[population.vary]`` distributions in the syntax of a
+study's inputs (:func:`mtbsim.app.studies.spec.distribution_input`); ``draw_cells``
+gives every cell its values and its own noise seed; ``simulate_population`` runs them
+(``mtbsim.simulate.population``) and returns a :class:`PopulationResult`, whose files
+are written by :mod:`mtbsim.app.population_io`.
+"""
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from mtbsim.app.config import ConfigError
+from mtbsim.model.field_params import UniformField
+from mtbsim.model.scenario import Scenario, head_drop
+from mtbsim.physics.brownian import BOLTZMANN
+
+SIZE_KEY = "size_factor"
+
+
+def population_inputs(scenario: Scenario) -> tuple:
+    """The varied inputs of ``scenario.population`` (ConfigError naming the key)."""
+    from mtbsim.app.studies.spec import distribution_input
+
+    out = []
+    for key, spec in scenario.population.vary.items():
+        where = f"population.vary.{key}"
+        base = (1.0, "1") if key == SIZE_KEY else None
+        out.append(distribution_input(scenario, key, spec, where, base))
+    return tuple(out)
+
+
+@dataclass(frozen=True)
+class CellDraws:
+    """Per-cell values (SI) of a population, cell ``i`` in row ``i``."""
+
+    position: np.ndarray
+    yaw: np.ndarray
+    pitch: np.ndarray
+    tail_phase: np.ndarray
+    moment: np.ndarray
+    tail_rate: np.ndarray
+    size: np.ndarray
+    seed: np.ndarray
+
+
+def draw_cells(scenario: Scenario) -> CellDraws:
+    """Every cell's values: cell ``i`` draws from child ``i`` of
+    ``SeedSequence(population.seed)`` (one uniform per varied key, in the keys'
+    order, through the inverse CDF) and takes its noise seed from the same child, so
+    a cell's values do not depend on the population's size or the threads.
+
+    Raises
+    ------
+    ConfigError
+        A drawn value outside its key's range (a negative moment, a cell below the
+        wall), naming the key and the cell.
+    """
+    pop, init, sw = scenario.population, scenario.initial, scenario.swimmer
+    inputs = population_inputs(scenario)
+    children = np.random.SeedSequence(pop.seed).spawn(pop.size)
+    values = {inp.key: np.empty(pop.size) for inp in inputs}
+    seeds = np.empty(pop.size, np.uint64)
+    for i, child in enumerate(children):
+        u = np.random.default_rng(child).random(len(inputs))
+        for inp, ui in zip(inputs, u, strict=True):
+            values[inp.key][i] = inp.value(float(ui))
+        seeds[i] = child.generate_state(1, np.uint64)[0]
+    n = pop.size
+
+    def take(key, base):
+        return values[key] if key in values else np.full(n, float(base))
+
+    size = take(SIZE_KEY, 1.0)
+    position = np.stack([take(f"initial.position[{k}]", init.position[k]) for k in range(3)],
+                        1)
+    if "initial.position[2]" not in values and scenario.wall.enabled:
+        # a scaled cell keeps its start height above the wall in proportion
+        position[:, 2] = scenario.wall.height + (init.position[2] - scenario.wall.height) * size
+    draws = CellDraws(position=position, yaw=take("initial.yaw", init.yaw),
+                      pitch=take("initial.pitch", init.pitch),
+                      tail_phase=take("initial.tail_phase", init.tail_phase),
+                      moment=take("swimmer.magnetic_moment", sw.magnetic_moment),
+                      tail_rate=take("swimmer.tail_rate", sw.tail_rate), size=size, seed=seeds)
+    _check_draws(scenario, draws)
+    return draws
+
+
+def _check_draws(scenario: Scenario, d: CellDraws) -> None:
+    where = "population.vary."
+    for key, arr in ((SIZE_KEY, d.size), ("swimmer.magnetic_moment", d.moment)):
+        bad = np.flatnonzero(~(arr > 0))
+        if bad.size:
+            raise ConfigError(f"{where}{key}: cell {bad[0]} draws {arr[bad[0]]:.4g}; "
+                              "it must be > 0 (bound the distribution)")
+    bad = np.flatnonzero(~(d.tail_rate >= 0))
+    if bad.size:
+        raise ConfigError(f"{where}swimmer.tail_rate: cell {bad[0]} draws "
+                          f"{d.tail_rate[bad[0]]:.4g} rad/s; it must be >= 0")
+    sw = scenario.swimmer
+    turn = float(np.max(d.tail_rate)) * scenario.simulation.dt
+    from mtbsim.model.scenario import MAX_TAIL_TURN
+
+    if turn > MAX_TAIL_TURN:
+        raise ConfigError(f"{where}swimmer.tail_rate: the fastest cell's flagellum turns "
+                          f"{turn:.3g} rad per step; at most {MAX_TAIL_TURN}: reduce "
+                          "simulation.dt or bound the distribution")
+    if scenario.wall.enabled:
+        drop = np.array([head_drop(sw.head_semi_major * s, sw.head_semi_minor * s, p)
+                         for s, p in zip(d.size, d.pitch, strict=True)])
+        low = d.position[:, 2] - drop
+        bad = np.flatnonzero(low < scenario.wall.height)
+        if bad.size:
+            raise ConfigError(f"{where}initial.position[2]: cell {bad[0]} starts with its "
+                              f"head's lowest point at z = {low[bad[0]]:.4g} m, below the "
+                              f"wall (wall.height = {scenario.wall.height:.4g} m)")
+
+
+def check_population(scenario: Scenario) -> None:
+    """Raise ConfigError if the population's distributions or draws are invalid."""
+    if scenario.population is not None:
+        draw_cells(scenario)
+
+
+@dataclass
+class PopulationResult:
+    """Tracks, per-cell values, metrics and provenance of a population run.
+
+    ``time`` (rows,) s; ``position`` (cells, rows, 3) m; ``axis`` (cells, rows, 3) body
+    axis in the lab; ``yaw`` (cells, rows) rad, unwrapped; ``cells`` the draws;
+    ``metrics`` the population's scalar metrics (SI units in the key names) and
+    ``cell_metrics`` per-cell arrays; ``series`` population series over time.
+    """
+
+    scenario: Scenario
+    time: np.ndarray
+    position: np.ndarray
+    axis: np.ndarray
+    yaw: np.ndarray
+    cells: CellDraws
+    metrics: dict
+    cell_metrics: dict
+    series: dict
+    provenance: dict = field(default_factory=dict)
+    magnet: np.ndarray | None = None
+
+
+def _setup(scenario: Scenario):
+    from mtbsim.model.swimmer import make_consts
+    from mtbsim.simulate.hydro_cache import hydro_table_for
+    from mtbsim.simulate.thermal import make_noise
+
+    P = make_consts(scenario.swimmer, scenario.fluid, scenario.wall,
+                    hydro_table_for(scenario))
+    N, _ = make_noise(scenario, P)
+    return P, N
+
+
+def _initial_states(d: CellDraws) -> tuple[np.ndarray, np.ndarray]:
+    from mtbsim.simulate.orientation import quaternion_from_ypr
+
+    q = np.array([quaternion_from_ypr(y, p, r) for y, p, r
+                  in zip(d.yaw, d.pitch, np.zeros_like(d.yaw), strict=True)])
+    return np.concatenate([d.position, q], 1), d.tail_phase
+
+
+def simulate_population(scenario: Scenario, threads: int | None = None,
+                        progress=None) -> PopulationResult:
+    """Run the population of ``scenario`` (swimmer mode: the field for all; closed loop:
+    the controllers follow cell ``control.track``).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        With a ``[population]`` table.
+    threads : int, optional
+        Threads stepping the cells (default ``population.threads``; 0: every core).
+    progress : callable, optional
+        Called with 1 per finished cell.
+
+    Raises
+    ------
+    SimulationError
+        When a cell's state stops being finite.
+    """
+    from mtbsim.app.api import run_information
+    from mtbsim.model.field import make_field_spec
+    from mtbsim.model.swimmer import cell_consts
+    from mtbsim.simulate.hydro_cache import HydroTableError
+    from mtbsim.simulate.population import Cells, closed_loop_joints, run_population
+    from mtbsim.simulate.runs import SimulationError, step_counts
+
+    information = run_information()
+    start = time.perf_counter()
+    sim = scenario.simulation
+    n_steps, every = step_counts(sim.duration, sim.dt, sim.output_interval)
+    d = draw_cells(scenario)
+    try:
+        P, N = _setup(scenario)
+    except HydroTableError as exc:
+        raise SimulationError(str(exc)) from None
+    y0, phase0 = _initial_states(d)
+    sense = float(scenario.swimmer.rotation_sense)
+    cells = Cells(y0=y0, phase0=phase0, moment=d.moment, tail_rate=sense * d.tail_rate,
+                  size=d.size, seed=d.seed)
+    loop_metrics, magnet = {}, None
+    if scenario.mode == "closed-loop":
+        k = scenario.control.track
+        Pk = cell_consts(P, d.moment[k], sense * d.tail_rate[k], d.size[k])
+        tracked = scenario.model_copy(update={"initial": scenario.initial.model_copy(
+            update={"position": tuple(d.position[k]), "yaw": float(d.yaw[k]),
+                    "pitch": float(d.pitch[k]), "tail_phase": float(d.tail_phase[k])})})
+        Nk = N._replace(seed=np.uint64(d.seed[k]))
+        fld, loop_metrics, n_steps = closed_loop_joints(tracked, Pk, Nk, y0[k], phase0[k])
+        magnet = fld[3]
+    else:
+        spec = make_field_spec(scenario.field)
+        fld = (spec, spec, None, np.zeros((0, 3)))
+    threads = scenario.population.threads if threads is None else threads
+    tracks = run_population(cells, n_steps, every, sim.dt, P, N, fld, threads, progress)
+    t = np.arange(tracks.rows) * every * sim.dt
+    if not np.isfinite(tracks.position).all():
+        bad = int(np.flatnonzero(~np.isfinite(tracks.position).all(axis=(1, 2)))[0])
+        raise SimulationError(f"cell {bad}'s state became non-finite: reduce simulation.dt "
+                              f"(now {sim.dt:g} s) or check its values")
+    result = PopulationResult(scenario=scenario, time=t, position=tracks.position,
+                              axis=tracks.axis, yaw=tracks.yaw, cells=d, metrics={},
+                              cell_metrics={}, series={}, provenance=information,
+                              magnet=None if magnet is None else magnet[::every])
+    population_metrics(result, P, loop_metrics)
+    information["wall_time_s"] = time.perf_counter() - start
+    return result
+
+
+def rotational_friction(P) -> float:
+    """Rotational resistance of the cell about an axis normal to its body axis, N m s:
+    ``1 / M_rr`` of the force-free cell (``M = K^-1``) in free space, lying along x,
+    turning about z (for a cell ``s`` times as large: times ``s^3``)."""
+    from mtbsim.model.swimmer import make_workspace, swimmer_resistance
+
+    Pb = P._replace(wall=False)
+    W = make_workspace(Pb)
+    swimmer_resistance(np.array([0.0, 0.0, 1.0]), np.array([1.0, 0.0, 0.0, 0.0]), 0.0,
+                       Pb, W)
+    K = 0.5 * (W.K + W.K.T)
+    return float(1.0 / np.linalg.inv(K)[5, 5])
+
+
+def langevin(x):
+    """Langevin function ``coth x - 1/x`` (mean cosine of a dipole in a field,
+    ``x = m B / k_B T``); series below 1e-4."""
+    x = np.asarray(x, float)
+    small = np.abs(x) < 1e-4
+    xs = np.where(small, 1.0, x)
+    return np.where(small, x / 3.0, 1.0 / np.tanh(xs) - 1.0 / xs)
+
+
+def uturn_time(f_r, m, B, kT):
+    """U-turn time ``tau = f_r / (m B) ln(2 m B / k_B T)``, s (Esquivel & Lins de
+    Barros, J. Exp. Biol. 121:153, 1986; Bahaj & James, IEEE Trans. Magn. 1993)."""
+    return f_r / (m * B) * np.log(2.0 * m * B / kT)
+
+
+def _reversal(scenario: Scenario):
+    """The first reversal of a uniform field: (time s, new field vector T) or None."""
+    fld = scenario.field
+    if not isinstance(fld, UniformField):
+        return None
+    bg = np.array(fld.background)
+    for k in range(1, len(fld.times)):
+        a, b = np.array(fld.vectors[k - 1]) + bg, np.array(fld.vectors[k]) + bg
+        if np.dot(a, b) < 0:
+            return fld.times[k], b
+    return None
+
+
+def _field_now(scenario: Scenario, t: np.ndarray) -> np.ndarray | None:
+    """The uniform field at the output times (rows, 3), T; None for another source."""
+    fld = scenario.field
+    if not isinstance(fld, UniformField):
+        return None
+    idx = np.searchsorted(np.array(fld.times), t, side="right") - 1
+    return np.array(fld.vectors)[idx] + np.array(fld.background)
+
+
+def _uturns(r: PopulationResult, P, kT: float) -> None:
+    rev = _reversal(r.scenario)
+    if rev is None:
+        return
+    t_rev, b_new = rev
+    B = float(np.linalg.norm(b_new))
+    e = b_new / B
+    cos = r.axis @ e  # (cells, rows)
+    after = r.time >= t_rev
+    n = cos.shape[0]
+    t90 = np.full(n, np.nan)
+    idx = np.flatnonzero(after)
+    for i in range(n):
+        c = cos[i, idx]
+        hit = np.flatnonzero(c > 0.0)
+        if hit.size == 0:
+            continue
+        j = hit[0]
+        if j == 0:
+            t90[i] = 0.0
+            continue
+        t0, t1, c0, c1 = r.time[idx[j - 1]], r.time[idx[j]], c[j - 1], c[j]
+        t90[i] = t0 + (t1 - t0) * (-c0) / (c1 - c0) - t_rev
+    f_r = rotational_friction(P) * r.cells.size ** 3
+    tau = uturn_time(f_r, r.cells.moment, B, kT)
+    r.cell_metrics["uturn_time_s"] = 2.0 * t90
+    r.cell_metrics["uturn_time_predicted_s"] = tau
+    done = np.isfinite(t90)
+    ut = 2.0 * t90[done]
+    r.metrics["uturn"] = {
+        "reversal_time_s": float(t_rev), "field_T": B,
+        "definition": "twice the time from the reversal until the body axis crosses "
+                      "the normal plane of the new field (the deterministic turn is "
+                      "symmetric about it)",
+        "fraction_turned": float(done.mean()),
+        "mean_s": float(ut.mean()) if ut.size else None,
+        "median_s": float(np.median(ut)) if ut.size else None,
+        "std_s": float(ut.std(ddof=1)) if ut.size > 1 else None,
+        "predicted_mean_s": float(tau.mean()),
+        "predicted_std_s": float(tau.std(ddof=1)) if n > 1 else None,
+        "rotational_friction_N_m_s": float(rotational_friction(P)),
+    }
+
+
+def population_metrics(r: PopulationResult, P, loop_metrics: dict) -> None:
+    """Fill ``r.metrics``, ``r.cell_metrics`` and ``r.series``.
+
+    Target: the closed loop's target reference when there is one, else the centroid
+    of the start positions. ``fraction_within`` counts the cells whose head centre lies
+    within ``population.radius`` of it (horizontal distance); ``spread_m`` is the rms
+    horizontal distance from the population's centroid.
+    """
+    sc = r.scenario
+    pop = sc.population
+    xy = r.position[:, :, :2]
+    ref = sc.control.reference if sc.control is not None else None
+    target = (np.array(ref.target, float) if getattr(ref, "kind", None) == "target"
+              else xy[:, 0].mean(axis=0))
+    dist = np.linalg.norm(xy - target, axis=2)
+    within = (dist <= pop.radius).mean(axis=0)
+    centroid = xy.mean(axis=0)
+    spread = np.sqrt(((xy - centroid) ** 2).sum(axis=2).mean(axis=0))
+    r.series.update(fraction_within=within, spread=spread, centroid=centroid)
+    kT = BOLTZMANN * sc.fluid.temperature
+    T = r.time[-1] - r.time[0]
+    path = np.linalg.norm(np.diff(r.position, axis=1), axis=2).sum(axis=1)
+    r.cell_metrics.update(
+        final_distance_to_target_m=dist[:, -1],
+        mean_speed_m_s=path / T if T > 0 else np.zeros(len(path)),
+        displacement_m=np.linalg.norm(r.position[:, -1] - r.position[:, 0], axis=1))
+    r.metrics.update({
+        "cells": int(pop.size), "simulated_time_s": float(T),
+        "target_m": [float(v) for v in target], "radius_m": float(pop.radius),
+        "fraction_within_final": float(within[-1]),
+        "fraction_within_mean": float(within.mean()),
+        "spread_final_m": float(spread[-1]),
+        "centroid_final_m": [float(v) for v in centroid[-1]],
+        "mean_speed_m_s": float(np.mean(r.cell_metrics["mean_speed_m_s"])),
+    })
+    B = _field_now(sc, r.time)
+    if B is not None and np.linalg.norm(B[-1]) > 0:
+        e = B / np.linalg.norm(B, axis=1, keepdims=True)
+        cos = np.einsum("crk,rk->cr", r.axis, e)
+        r.series["mean_cos_field"] = cos.mean(axis=0)
+        x = r.cells.moment * np.linalg.norm(B[-1]) / kT
+        half = r.time >= 0.5 * (r.time[0] + r.time[-1])
+        r.cell_metrics["cos_field_final"] = cos[:, -1]
+        r.metrics["alignment"] = {
+            "mean_cos_final": float(cos[:, -1].mean()),
+            "mean_cos_second_half": float(cos[:, half].mean()),
+            "langevin_prediction": float(np.mean(langevin(x))),
+            "mean_langevin_parameter": float(x.mean()),
+        }
+    _uturns(r, P, kT)
+    if loop_metrics:
+        r.metrics["tracked_cell"] = {"index": int(sc.control.track), **loop_metrics}

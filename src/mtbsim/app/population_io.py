@@ -1,0 +1,211 @@
+"""Files of a population run: tracks as trackpy reads them, netCDF, metrics, figures.
+
+``tracks.parquet`` / ``tracks.csv``: one row per cell and frame, the column names of
+trackpy (``particle``, ``frame``, ``x``, ``y``, plus ``z``), positions in um as trackpy
+users expect, ``t`` in s and ``heading`` (the yaw of the body axis, rad, in
+(-pi, pi]). The units are in each Parquet field's metadata (``units``) and in the CSV's
+first line (a ``#`` comment, which ``pandas.read_csv(..., comment="#")`` skips).
+``cells.parquet`` / ``cells.csv``: the per-cell draws and metrics, one row per
+``particle``. ``result.nc``: the tracks with a ``cell`` dimension (CF, SI).
+"""
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from mtbsim.app.population import PopulationResult
+
+UM = 1e6
+
+TRACK_UNITS = {"particle": "1", "frame": "1", "t": "s", "x": "um", "y": "um", "z": "um",
+               "heading": "rad"}
+"""Units of the tracks table's columns."""
+
+TRACK_NAMES = {"particle": "cell index", "frame": "output row (camera frame)",
+               "t": "simulated time", "x": "head centre x, lab frame",
+               "y": "head centre y, lab frame", "z": "head centre z, lab frame",
+               "heading": "yaw of the body axis, wrapped to (-pi, pi]"}
+
+
+def tracks_table(r: PopulationResult) -> dict[str, np.ndarray]:
+    """The tidy tracks (one row per cell and frame, cell-major) as columns."""
+    n, rows = r.yaw.shape
+    heading = np.angle(np.exp(1j * r.yaw))
+    return {"particle": np.repeat(np.arange(n, dtype=np.int64), rows),
+            "frame": np.tile(np.arange(rows, dtype=np.int64), n),
+            "t": np.tile(r.time, n),
+            "x": (r.position[:, :, 0] * UM).ravel(), "y": (r.position[:, :, 1] * UM).ravel(),
+            "z": (r.position[:, :, 2] * UM).ravel(), "heading": heading.ravel()}
+
+
+CELL_UNITS = {"particle": "1", "magnetic_moment": "A m2", "tail_rate": "rad s-1",
+              "size_factor": "1", "x0": "m", "y0": "m", "z0": "m", "yaw0": "rad",
+              "pitch0": "rad", "tail_phase0": "rad", "noise_seed": "1",
+              "final_distance_to_target_m": "m", "mean_speed_m_s": "m s-1",
+              "displacement_m": "m", "cos_field_final": "1", "uturn_time_s": "s",
+              "uturn_time_predicted_s": "s"}
+"""Units of the per-cell table's columns."""
+
+
+def cells_table(r: PopulationResult) -> dict[str, np.ndarray]:
+    """Per-cell draws and metrics (SI), one row per cell."""
+    d = r.cells
+    out = {"particle": np.arange(len(d.size), dtype=np.int64),
+           "magnetic_moment": d.moment, "tail_rate": d.tail_rate, "size_factor": d.size,
+           "x0": d.position[:, 0], "y0": d.position[:, 1], "z0": d.position[:, 2],
+           "yaw0": d.yaw, "pitch0": d.pitch, "tail_phase0": d.tail_phase,
+           "noise_seed": d.seed.astype(np.uint64)}
+    out.update(r.cell_metrics)
+    return out
+
+
+def _parquet(columns: dict, units: dict, names: dict, path: Path, meta: dict) -> None:
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    fields = [pa.field(k, pa.from_numpy_dtype(v.dtype),
+                       metadata={"units": units[k], "long_name": names.get(k, k)})
+              for k, v in columns.items()]
+    table = pa.Table.from_arrays([pa.array(v) for v in columns.values()],
+                                 schema=pa.schema(fields, metadata=meta))
+    pq.write_table(table, path)
+
+
+def _csv(columns: dict, units: dict, path: Path) -> None:
+    head = ", ".join(f"{k} [{units[k]}]" for k in columns)
+    data = np.column_stack([v.astype(float) if v.dtype.kind == "f" else v
+                            for v in columns.values()]) if columns else np.zeros((0, 0))
+    kinds = ["%d" if v.dtype.kind in "iu" else "%.10g" for v in columns.values()]
+    with path.open("w", encoding="utf-8") as f:
+        f.write(f"# units: {head}\n")
+        f.write(",".join(columns) + "\n")
+        np.savetxt(f, data, delimiter=",", fmt=kinds)
+
+
+def write_netcdf(r: PopulationResult, path: Path, attrs: dict) -> None:
+    """The population's tracks and series in one CF netCDF-4 file with a ``cell``
+    dimension (SI units)."""
+    import h5netcdf
+
+    from mtbsim.app.netcdf import TIME_ATTRS, global_attributes, netcdf_attribute
+
+    n, rows = r.yaw.shape
+    with h5netcdf.File(path, "w") as f:
+        f.dimensions = {"cell": n, "time": rows, "xyz": 3, "xy": 2}
+
+        def var(name, dims, data, units, long_name, extra=None):
+            v = f.create_variable(name, dims, data=data)
+            v.attrs.update({k: netcdf_attribute(a) for k, a in
+                            {"units": units, "long_name": long_name, **(extra or {})}.items()})
+
+        var("time", ("time",), r.time, TIME_ATTRS["units"], "simulated time", TIME_ATTRS)
+        var("cell", ("cell",), np.arange(n, dtype=np.int32), "1", "cell index (particle)")
+        var("position", ("cell", "time", "xyz"), r.position, "m", "head centre, lab frame")
+        var("body_axis", ("cell", "time", "xyz"), r.axis, "1",
+            "body axis (magnetic moment direction), lab frame")
+        var("yaw", ("cell", "time"), r.yaw, "rad", "yaw of the body axis, unwrapped")
+        for k, v in cells_table(r).items():
+            if k != "particle":
+                var(f"cell_{k}", ("cell",), v if v.dtype.kind in "iu" else
+                    v.astype(np.float64), CELL_UNITS[k],
+                    f"per cell: {k.replace('_', ' ')}")
+        var("fraction_within", ("time",), r.series["fraction_within"], "1",
+            "fraction of cells within population.radius of the target")
+        var("spread", ("time",), r.series["spread"], "m",
+            "rms horizontal distance of the cells from their centroid")
+        var("centroid", ("time", "xy"), r.series["centroid"], "m",
+            "horizontal centroid of the cells")
+        if "mean_cos_field" in r.series:
+            var("mean_cos_field", ("time",), r.series["mean_cos_field"], "1",
+                "mean cosine between body axis and field")
+        if r.magnet is not None:
+            f.dimensions["joint"] = 3
+            var("joint_position", ("time", "joint"), r.magnet, "1",
+                "arm joints d1 (m), d2 (m), theta3 (rad) at the output times")
+        f.attrs.update({k: netcdf_attribute(a) for k, a in global_attributes(attrs).items()})
+
+
+def microscope_figure(r: PopulationResult, path: Path) -> Path:
+    """Top view of every cell's track, as the microscope sees them (um), with the
+    start (dot) and end (cross) of each and the target disc."""
+    from matplotlib.figure import Figure
+    from matplotlib.patches import Circle
+
+    fig = Figure(figsize=(6.4, 6.0))
+    fig.text(0.005, 0.995, f"scenario: {r.scenario.name}", ha="left", va="top",
+             fontsize=9, color="0.3")
+    ax = fig.subplots()
+    xy = r.position[:, :, :2] * UM
+    colours = np.log(r.cells.moment)
+    span = np.ptp(colours)
+    shade = (colours - colours.min()) / span if span > 0 else np.full(len(colours), 0.5)
+    cmap = __import__("matplotlib").colormaps["viridis"]
+    for i in range(xy.shape[0]):
+        ax.plot(xy[i, :, 0], xy[i, :, 1], lw=0.6, color=cmap(shade[i]), alpha=0.8)
+    ax.plot(xy[:, 0, 0], xy[:, 0, 1], ".", ms=2.5, color="0.3", label="start")
+    ax.plot(xy[:, -1, 0], xy[:, -1, 1], "x", ms=3, color="k", label="end")
+    target = np.array(r.metrics["target_m"]) * UM
+    ax.add_patch(Circle(target, r.metrics["radius_m"] * UM, fill=False, ls="--",
+                        color="tab:red", label="target radius"))
+    if r.magnet is not None:
+        ax.set_title(f"{xy.shape[0]} cells; the controllers follow cell "
+                     f"{r.scenario.control.track}", loc="left", fontsize=10)
+    else:
+        ax.set_title(f"{xy.shape[0]} cells (colour: log magnetic moment)", loc="left",
+                     fontsize=10)
+    ax.set_xlabel("x (um)")
+    ax.set_ylabel("y (um)")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.1), ncol=3, frameon=False,
+              fontsize=8)
+    fig.savefig(path, dpi=110, bbox_inches="tight")
+    return path
+
+
+def metrics_figure(r: PopulationResult, path: Path) -> Path:
+    """Fraction within the target radius and spread over time (and the mean alignment
+    with the field for a uniform field)."""
+    from matplotlib.figure import Figure
+
+    panels = 3 if "mean_cos_field" in r.series else 2
+    fig = Figure(figsize=(6.4, 2.0 * panels + 0.6))
+    fig.text(0.005, 0.995, f"scenario: {r.scenario.name}", ha="left", va="top",
+             fontsize=9, color="0.3")
+    axes = fig.subplots(panels, 1, sharex=True)
+    axes[0].plot(r.time, r.series["fraction_within"])
+    axes[0].set_ylabel(f"within {r.metrics['radius_m'] * UM:.3g} um")
+    axes[1].plot(r.time, r.series["spread"] * UM)
+    axes[1].set_ylabel("spread (um)")
+    if panels == 3:
+        axes[2].plot(r.time, r.series["mean_cos_field"])
+        axes[2].set_ylabel("mean cos(axis, B)")
+    axes[-1].set_xlabel("time (s)")
+    fig.savefig(path, dpi=110, bbox_inches="tight")
+    return path
+
+
+def write_population(r: PopulationResult, folder: Path, figures: bool = True) -> None:
+    """Write every file of a population run into the existing ``folder``."""
+    from mtbsim.app.api import dataset_attributes
+    from mtbsim.app.config import scenario_to_toml
+
+    folder = Path(folder)
+    attrs = {**dataset_attributes(r.scenario, r.provenance),
+             "population_seed": r.scenario.population.seed,
+             "population_size": r.scenario.population.size}
+    meta = {"mtbsim_version": str(attrs["mtbsim_version"]),
+            "scenario_name": r.scenario.name, "seed": str(r.scenario.population.seed)}
+    tracks = tracks_table(r)
+    _parquet(tracks, TRACK_UNITS, TRACK_NAMES, folder / "tracks.parquet", meta)
+    _csv(tracks, TRACK_UNITS, folder / "tracks.csv")
+    cells = cells_table(r)
+    _parquet(cells, CELL_UNITS, {}, folder / "cells.parquet", meta)
+    _csv(cells, CELL_UNITS, folder / "cells.csv")
+    write_netcdf(r, folder / "result.nc", attrs)
+    (folder / "metrics.json").write_text(json.dumps(r.metrics, indent=2) + "\n")
+    (folder / "provenance.json").write_text(json.dumps(r.provenance, indent=2) + "\n")
+    (folder / "scenario.toml").write_text(scenario_to_toml(r.scenario))
+    if figures:
+        microscope_figure(r, folder / "tracks.png")
+        metrics_figure(r, folder / "population.png")

@@ -1,0 +1,73 @@
+"""The ``[population]`` table: many cells under one field, each drawn from distributions.
+
+The distributions are written as a study's varied inputs (docs/studies.md): a table
+``{distribution = "normal", mean = ..., std = ...}`` per key, ``relative = true`` for a
+factor of the scenario's value. They are checked and sampled at the configuration
+boundary (``mtbsim.app.population``); this record checks the keys.
+"""
+
+from pydantic import Field, field_validator
+
+from mtbsim.model.records import Quantity, Record
+
+VARIED_KEYS = ("swimmer.magnetic_moment", "swimmer.tail_rate", "size_factor",
+               "initial.position[0]", "initial.position[1]", "initial.position[2]",
+               "initial.yaw", "initial.pitch", "initial.tail_phase")
+"""Keys a population may vary per cell. ``size_factor`` scales the whole cell (head
+and flagellum, by exact Stokes similarity, docs/model.md); 1 is the scenario's cell."""
+
+_DISTRIBUTION_KEYS = {"distribution", "low", "high", "mean", "std", "median", "sigma",
+                      "relative"}
+"""Keys of a distribution table (docs/studies.md)."""
+
+MAX_CELLS = 100_000
+"""Largest population (memory: ~60 bytes per cell and output row)."""
+
+
+class Population(Record):
+    """Cells that differ by draws from distributions; they do not interact."""
+
+    size: int = Field(ge=1, le=MAX_CELLS)
+    """Number of cells."""
+    seed: int = Field(0, ge=0)
+    """Seed of the draws and of each cell's thermal noise (one
+    ``numpy.random.SeedSequence`` child per cell: the same seed gives the same
+    population, bit for bit, whatever the number of threads)."""
+    vary: dict[str, dict] = Field(default_factory=dict)
+    """Per-cell distributions, ``{key = {distribution = ..., ...}}``, keys from
+    ``swimmer.magnetic_moment``, ``swimmer.tail_rate``, ``size_factor``,
+    ``initial.position[0|1|2]``, ``initial.yaw``, ``initial.pitch``,
+    ``initial.tail_phase``. A key not varied takes the scenario's value for every cell
+    (a cell scaled by ``size_factor`` keeps its start height above the wall in
+    proportion)."""
+    threads: int = Field(0, ge=0)
+    """Threads that step the cells (0: every core available to the process). The
+    result does not depend on it."""
+    radius: Quantity("length", gt=0) = 50e-6
+    """Radius of the target disc for the fraction-within metrics, m (around the
+    tracked cell's target in closed loop, the start centroid otherwise)."""
+
+    @field_validator("vary", mode="before")
+    @classmethod
+    def _flatten(cls, vary):
+        """Nested tables (``[population.vary.initial]``, or a dotted override) become
+        dotted keys; a distribution table is one that names a distribution key."""
+        if not isinstance(vary, dict):
+            return vary
+        flat = {}
+        for key, value in vary.items():
+            if isinstance(value, dict) and value and not set(value) & _DISTRIBUTION_KEYS:
+                for sub, v in cls._flatten(value).items():
+                    flat[f"{key}.{sub}"] = v
+            else:
+                flat[key] = value
+        return flat
+
+    @field_validator("vary")
+    @classmethod
+    def _check_keys(cls, vary):
+        for key in vary:
+            if key not in VARIED_KEYS:
+                raise ValueError(f"{key}: not a per-cell key (known: "
+                                 f"{', '.join(VARIED_KEYS)})")
+        return vary
