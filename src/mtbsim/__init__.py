@@ -33,12 +33,14 @@ _EXPORTS = {
     "Plant": "mtbsim.app.plant",
     "run_study": "mtbsim.app.studies",  # brings in dask: only on first use
     "simulate_many": "mtbsim.app.api",
+    "simulate_population": "mtbsim.app.population",
     "SimulationError": "mtbsim.simulate.runs",
 }
 
 __all__ = [
     "ConfigError", "OutputError", "Plant", "Result", "SimulationError", "__version__",
     "load_scenario", "preset_names", "run_study", "simulate", "simulate_many",
+    "simulate_population",
 ]
 
 

@@ -148,6 +148,9 @@ def simulate(scenario: Scenario | str | Path, stream_to: str | Path | None = Non
     """
     if not isinstance(scenario, Scenario):
         scenario = load_scenario(scenario)
+    if scenario.population is not None:
+        raise ValueError("population: a scenario with a [population] runs with "
+                         "mtbsim.simulate_population (or `mtbsim run`)")
     information = run_information()
     start = time.perf_counter()
     if scenario.mode == "closed-loop" and scenario.control.kind == "python":
@@ -188,6 +191,10 @@ def _is_step(scenario: Scenario) -> bool:
 
 
 def _metrics_only(scenario: Scenario) -> dict:
+    if scenario.population is not None:  # one thread: studies run many in parallel
+        from mtbsim.app.population import simulate_population
+
+        return simulate_population(scenario, threads=1).metrics
     controller = None
     if scenario.mode == "closed-loop" and scenario.control.kind == "python":
         controller = load_controller(scenario)

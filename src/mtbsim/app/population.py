@@ -286,6 +286,9 @@ def _field_now(scenario: Scenario, t: np.ndarray) -> np.ndarray | None:
 
 
 def _uturns(r: PopulationResult, P, kT: float) -> None:
+    """U-turn time of each cell after the first reversal of a uniform field: twice the
+    time from the reversal until its body axis crosses the plane normal to the new
+    field (the deterministic turn is symmetric about it; NaN: not turned by the end)."""
     rev = _reversal(r.scenario)
     if rev is None:
         return
@@ -316,9 +319,6 @@ def _uturns(r: PopulationResult, P, kT: float) -> None:
     ut = 2.0 * t90[done]
     r.metrics["uturn"] = {
         "reversal_time_s": float(t_rev), "field_T": B,
-        "definition": "twice the time from the reversal until the body axis crosses "
-                      "the normal plane of the new field (the deterministic turn is "
-                      "symmetric about it)",
         "fraction_turned": float(done.mean()),
         "mean_s": float(ut.mean()) if ut.size else None,
         "median_s": float(np.median(ut)) if ut.size else None,
@@ -357,11 +357,12 @@ def population_metrics(r: PopulationResult, P, loop_metrics: dict) -> None:
         displacement_m=np.linalg.norm(r.position[:, -1] - r.position[:, 0], axis=1))
     r.metrics.update({
         "cells": int(pop.size), "simulated_time_s": float(T),
-        "target_m": [float(v) for v in target], "radius_m": float(pop.radius),
+        "target_m": {"x": float(target[0]), "y": float(target[1])},
+        "radius_m": float(pop.radius),
         "fraction_within_final": float(within[-1]),
         "fraction_within_mean": float(within.mean()),
         "spread_final_m": float(spread[-1]),
-        "centroid_final_m": [float(v) for v in centroid[-1]],
+        "centroid_final_m": {"x": float(centroid[-1, 0]), "y": float(centroid[-1, 1])},
         "mean_speed_m_s": float(np.mean(r.cell_metrics["mean_speed_m_s"])),
     })
     B = _field_now(sc, r.time)

@@ -145,7 +145,7 @@ def microscope_figure(r: PopulationResult, path: Path) -> Path:
         ax.plot(xy[i, :, 0], xy[i, :, 1], lw=0.6, color=cmap(shade[i]), alpha=0.8)
     ax.plot(xy[:, 0, 0], xy[:, 0, 1], ".", ms=2.5, color="0.3", label="start")
     ax.plot(xy[:, -1, 0], xy[:, -1, 1], "x", ms=3, color="k", label="end")
-    target = np.array(r.metrics["target_m"]) * UM
+    target = np.array([r.metrics["target_m"]["x"], r.metrics["target_m"]["y"]]) * UM
     ax.add_patch(Circle(target, r.metrics["radius_m"] * UM, fill=False, ls="--",
                         color="tab:red", label="target radius"))
     if r.magnet is not None:

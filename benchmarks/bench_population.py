@@ -1,0 +1,106 @@
+"""Population throughput against single-cell runs (issue: populations).
+
+Prints cell-seconds simulated per wall-clock second per core for
+
+- a single-cell run (``mtbsim.simulate`` of ``msr1-wall`` with thermal noise, in
+  memory, its default 1 kHz output), one process;
+- a free-swimming population near the wall with thermal noise (the same cell, drawn
+  moments, tail rates, sizes and start poses; 20 ms output), on 1 thread and on every
+  core;
+
+and the wall time of a 1000-cell, 10 s population near the wall (``--cells``,
+``--duration``; extrapolated from the measured rate unless ``--full``). The load
+average is printed with the numbers: the machine may be shared.
+
+    python benchmarks/bench_population.py [--cells 1000] [--duration 10] [--full]
+"""
+
+import argparse
+import os
+import time
+
+from mtbsim.app.api import simulate
+from mtbsim.app.config import load_scenario
+from mtbsim.app.population import simulate_population
+
+NEAR_WALL = {
+    "noise.thermal": True,
+    "simulation.output_interval": 0.02,
+    "population": {"seed": 1, "vary": {
+        "swimmer.magnetic_moment": {"distribution": "truncnormal", "mean": 2.0e-16,
+                                    "std": 0.6e-16, "low": 0.5e-16, "high": 4.0e-16},
+        "swimmer.tail_rate": {"distribution": "truncnormal", "mean": 1.0, "std": 0.1,
+                              "low": 0.8, "high": 1.2, "relative": True},
+        "size_factor": {"distribution": "truncnormal", "mean": 1.0, "std": 0.1,
+                        "low": 0.8, "high": 1.2},
+        "initial.position[0]": {"low": -100e-6, "high": 100e-6},
+        "initial.position[1]": {"low": -100e-6, "high": 100e-6},
+        "initial.yaw": {"low": -3.14159, "high": 3.14159}}},
+    "field": {"kind": "uniform", "vectors": [[1e-3, 0.0, 0.0]],
+              "background": [0.0, 50e-6, 0.0]},
+}
+
+
+def _population(cells: int, duration: float):
+    return load_scenario("msr1-wall", **{**NEAR_WALL, "simulation.duration": duration,
+                                         "population.size": cells})
+
+
+def single_rate(duration: float) -> float:
+    """Cell-seconds per wall second of one single-cell run (end to end)."""
+    s = load_scenario("msr1-wall", **{"noise.thermal": True,
+                                      "simulation.duration": duration})
+    simulate(s.model_copy(update={"simulation": s.simulation.model_copy(
+        update={"duration": 0.01})}))  # load the kernels
+    start = time.perf_counter()
+    simulate(s)
+    return duration / (time.perf_counter() - start)
+
+
+def population_rate(cells: int, duration: float, threads: int) -> float:
+    """Cell-seconds per wall second of a population run."""
+    simulate_population(_population(2, 0.01), threads=1)  # load the kernels
+    s = _population(cells, duration)
+    start = time.perf_counter()
+    simulate_population(s, threads=threads)
+    return cells * duration / (time.perf_counter() - start)
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--cells", type=int, default=1000)
+    p.add_argument("--duration", type=float, default=10.0)
+    p.add_argument("--sample-cells", type=int, default=16,
+                   help="cells of the timed population (default 16)")
+    p.add_argument("--sample-duration", type=float, default=1.0)
+    p.add_argument("--full", action="store_true", help="run the whole large population")
+    a = p.parse_args()
+    cores = len(os.sched_getaffinity(0))
+    print(f"load average before: {os.getloadavg()[0]:.2f} ({cores} cores)")
+    single = single_rate(a.sample_duration)
+    one = population_rate(a.sample_cells, a.sample_duration, 1)
+    every = population_rate(a.sample_cells, a.sample_duration, cores)
+    print("| measurement | cell-s per wall s | per core |")
+    print("|---|---|---|")
+    print(f"| single-cell run, msr1-wall + thermal noise, {a.sample_duration:g} s | "
+          f"{single:.3g} | {single:.3g} |")
+    print(f"| population of {a.sample_cells}, 1 thread | {one:.3g} | {one:.3g} |")
+    print(f"| population of {a.sample_cells}, {cores} threads | {every:.3g} | "
+          f"{every / cores:.3g} |")
+    print(f"| ratio per core, population ({cores} threads) / single run | "
+          f"{every / cores / single:.3g}x | |")
+    if a.full:
+        start = time.perf_counter()
+        simulate_population(_population(a.cells, a.duration), threads=cores)
+        wall = time.perf_counter() - start
+        how = "measured"
+    else:
+        wall = a.cells * a.duration / every
+        how = "extrapolated"
+    print(f"| {a.cells} cells x {a.duration:g} s near the wall, {cores} threads "
+          f"({how}) | {wall / 60:.3g} min | |")
+    print(f"load average after: {os.getloadavg()[0]:.2f}")
+
+
+if __name__ == "__main__":
+    main()
