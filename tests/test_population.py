@@ -161,7 +161,7 @@ def test_the_tracked_cell_is_the_closed_loop_and_the_others_share_its_magnet():
 
 
 def test_a_tracked_cell_outside_the_population_is_refused():
-    with pytest.raises(ConfigError, match="^control.track"):
+    with pytest.raises(ConfigError, match=r"^control\.track"):
         load_scenario("paper-i", population={"size": 2}, **{"control.track": 2})
 
 
