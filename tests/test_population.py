@@ -213,3 +213,32 @@ def test_rotational_friction_scales_with_the_cube_of_size():
     f1 = rotational_friction(P)
     f2 = rotational_friction(cell_consts(P, P.moment, P.tail_rate, 2.0))
     assert f2 == pytest.approx(8.0 * f1, rel=1e-9)
+
+
+# --- outputs -------------------------------------------------------------------------
+
+def test_run_writes_tracks_a_tracking_user_reads(tmp_path):
+    import h5netcdf
+    import pyarrow.parquet as pq
+
+    from mtbsim.app.cli import main
+
+    assert main(["run", "population-uturn", "--set", "population.size=3", "--duration",
+                 "20 ms", "--out", str(tmp_path), "--name", "pop", "--quiet"]) == 0
+    folder = tmp_path / "pop"
+    table = pq.read_table(folder / "tracks.parquet")
+    assert table.column_names == ["particle", "frame", "t", "x", "y", "z", "heading"]
+    assert table.schema.field("x").metadata[b"units"] == b"um"
+    assert table.num_rows == 3 * 3  # 3 cells x 3 frames (0, 10, 20 ms)
+    lines = (folder / "tracks.csv").read_text().splitlines()
+    assert lines[0].startswith("# units: particle [1], frame [1], t [s], x [um]")
+    csv = np.loadtxt(folder / "tracks.csv", delimiter=",", skiprows=2)
+    np.testing.assert_allclose(csv[:, 3], table.column("x").to_numpy(), rtol=1e-9)
+    cells = pq.read_table(folder / "cells.parquet")
+    assert cells.num_rows == 3
+    with h5netcdf.File(folder / "result.nc", "r") as f:
+        assert f.variables["position"].dimensions == ("cell", "time", "xyz")
+        assert f.variables["position"].attrs["units"] == "m"
+        x = f.variables["position"][:, :, 0].ravel() * 1e6
+    np.testing.assert_allclose(x, table.column("x").to_numpy())
+    assert (folder / "tracks.png").stat().st_size > 0
