@@ -242,3 +242,17 @@ def test_run_writes_tracks_a_tracking_user_reads(tmp_path):
         x = f.variables["position"][:, :, 0].ravel() * 1e6
     np.testing.assert_allclose(x, table.column("x").to_numpy())
     assert (folder / "tracks.png").stat().st_size > 0
+
+
+def test_animate_renders_a_population(tmp_path):
+    from mtbsim.app.cli import main
+
+    assert main(["run", "population-uturn", "--set", "population.size=4", "--duration",
+                 "50 ms", "--out", str(tmp_path), "--name", "pop", "--quiet",
+                 "--no-figures"]) == 0
+    gif = tmp_path / "pop.gif"
+    assert main(["animate", str(tmp_path / "pop"), "--out", str(gif), "--fps", "40"]) == 0
+    from PIL import Image
+
+    with Image.open(gif) as im:
+        assert im.n_frames >= 2

@@ -224,9 +224,14 @@ class _Scene:
 def render(result, path: Path, speed: float = 1.0, fps: int = 25) -> int:
     """Write the animation of ``result`` to ``path`` (.mp4 or .gif); returns the number
     of frames."""
+    return write_frames(_Scene(result), path, speed, fps)
+
+
+def write_frames(scene, path: Path, speed: float = 1.0, fps: int = 25) -> int:
+    """Write the frames ``scene.draw(t)`` (RGB arrays of ``scene.fig``) over the times
+    ``scene.t`` to ``path`` (.mp4 or .gif); returns the number of frames."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
 
-    scene = _Scene(result)
     dpi = DPI[path.suffix.lower()]
     scene.fig.set_dpi(dpi)
     FigureCanvasAgg(scene.fig)
@@ -259,8 +264,15 @@ def animate(directory, out=None, speed: float = 1.0, fps: int = 25,
     """Render the animation of the result folder ``directory`` (``mtbsim animate``)."""
     if not speed > 0 or fps < 1:
         raise ConfigError("--speed must be positive and --fps at least 1")
-    result = load_result(directory)
     path = output_path(out, Path(directory) / "animation.mp4", (".mp4", ".gif"), force)
+    if (Path(directory) / "tracks.parquet").is_file():  # a population
+        from mtbsim.app.population_io import PopulationScene
+
+        scene = PopulationScene(Path(directory))
+        with atomic(path) as tmp:
+            frames = write_frames(scene, tmp, speed=speed, fps=fps)
+        return f"{frames} frames ({frames / fps:.3g} s at {fps} fps) -> {path}"
+    result = load_result(directory)
     with atomic(path) as tmp:
         frames = render(result, tmp, speed=speed, fps=fps)
     return f"{frames} frames ({frames / fps:.3g} s at {fps} fps) -> {path}"

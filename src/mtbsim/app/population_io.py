@@ -140,7 +140,9 @@ def microscope_figure(r: PopulationResult, path: Path) -> Path:
     colours = np.log(r.cells.moment)
     span = np.ptp(colours)
     shade = (colours - colours.min()) / span if span > 0 else np.full(len(colours), 0.5)
-    cmap = __import__("matplotlib").colormaps["viridis"]
+    from matplotlib import colormaps
+
+    cmap = colormaps["viridis"]
     for i in range(xy.shape[0]):
         ax.plot(xy[i, :, 0], xy[i, :, 1], lw=0.6, color=cmap(shade[i]), alpha=0.8)
     ax.plot(xy[:, 0, 0], xy[:, 0, 1], ".", ms=2.5, color="0.3", label="start")
@@ -209,3 +211,60 @@ def write_population(r: PopulationResult, folder: Path, figures: bool = True) ->
     if figures:
         microscope_figure(r, folder / "tracks.png")
         metrics_figure(r, folder / "population.png")
+
+
+TAIL_S = 1.0
+"""Length of the trail drawn behind each cell in the animation, s."""
+
+
+class PopulationScene:
+    """Frames of a saved population (``mtbsim animate``): every cell as a dot with a
+    trail of its last :data:`TAIL_S`, the target disc and the time (the frame writer
+    is :func:`mtbsim.app.animate.write_frames`)."""
+
+    def __init__(self, folder: Path):
+        import h5netcdf
+        from matplotlib import colormaps
+        from matplotlib.figure import Figure
+        from matplotlib.patches import Circle
+
+        with h5netcdf.File(folder / "result.nc", "r") as f:
+            self.t = f.variables["time"][...]
+            self.xy = f.variables["position"][:, :, :2] * UM
+            moment = f.variables["cell_magnetic_moment"][...]
+            name = str(f.attrs.get("scenario_name", ""))
+        m = json.loads((folder / "metrics.json").read_text())
+        self.fig = Figure(figsize=(7.68, 7.68))
+        ax = self.fig.subplots()
+        lo, hi = self.xy.min(axis=(0, 1)), self.xy.max(axis=(0, 1))
+        pad = 0.05 * max(hi - lo) + 1.0
+        ax.set_xlim(lo[0] - pad, hi[0] + pad)
+        ax.set_ylim(lo[1] - pad, hi[1] + pad)
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.set_xlabel("x (um)")
+        ax.set_ylabel("y (um)")
+        ax.set_title(f"scenario: {name}, {self.xy.shape[0]} cells", loc="left", fontsize=10)
+        target = (m["target_m"]["x"] * UM, m["target_m"]["y"] * UM)
+        ax.add_patch(Circle(target, m["radius_m"] * UM, fill=False, ls="--",
+                            color="tab:red"))
+        span = np.ptp(np.log(moment))
+        shade = ((np.log(moment) - np.log(moment).min()) / span if span > 0
+                 else np.full(len(moment), 0.5))
+        colours = colormaps["viridis"](shade)
+        self.trails = [ax.plot([], [], lw=0.6, color=c, alpha=0.7)[0] for c in colours]
+        self.dots = ax.scatter(self.xy[:, 0, 0], self.xy[:, 0, 1], s=6, c=colours)
+        self.clock = ax.text(0.02, 0.97, "", transform=ax.transAxes, va="top",
+                             family="monospace")
+        step = self.t[1] - self.t[0] if len(self.t) > 1 else TAIL_S
+        self.tail = max(1, round(TAIL_S / step))
+
+    def draw(self, t: float) -> np.ndarray:
+        """The RGB frame at time ``t``, s."""
+        i = int(np.clip(np.searchsorted(self.t, t), 0, len(self.t) - 1))
+        j = max(0, i - self.tail)
+        for k, line in enumerate(self.trails):
+            line.set_data(self.xy[k, j:i + 1, 0], self.xy[k, j:i + 1, 1])
+        self.dots.set_offsets(self.xy[:, i])
+        self.clock.set_text(f"t = {self.t[i]:7.3f} s")
+        self.fig.canvas.draw()
+        return np.asarray(self.fig.canvas.buffer_rgba())[:, :, :3].copy()
