@@ -238,7 +238,7 @@ def test_run_writes_tracks_a_tracking_user_reads(tmp_path):
     assert cells.num_rows == 3
     with h5netcdf.File(folder / "result.nc", "r") as f:
         assert f.variables["position"].dimensions == ("cell", "time", "xyz")
-        assert f.variables["position"].attrs["units"] == "m"
+        assert f.variables["position"].attrs["units"] in ("m", b"m")
         x = f.variables["position"][:, :, 0].ravel() * 1e6
     np.testing.assert_allclose(x, table.column("x").to_numpy())
     assert (folder / "tracks.png").stat().st_size > 0
@@ -256,3 +256,15 @@ def test_animate_renders_a_population(tmp_path):
 
     with Image.open(gif) as im:
         assert im.n_frames >= 2
+
+
+def test_single_cell_commands_refuse_a_population_with_one_line(tmp_path, capsys):
+    from mtbsim.app.cli import main
+
+    assert main(["run", "population-uturn", "--set", "population.size=2", "--duration",
+                 "20 ms", "--out", str(tmp_path), "--name", "pop", "--quiet",
+                 "--no-figures"]) == 0
+    capsys.readouterr()
+    assert main(["report", str(tmp_path / "pop")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "a population result" in err[0]

@@ -18,6 +18,11 @@ def load_result(directory):
     directory = Path(directory)
     if not directory.is_dir():
         raise ConfigError(f"{directory}: no such result folder")
+    if (directory / "tracks.parquet").is_file():
+        raise ConfigError(f"{directory}: a population result (tracks.parquet, cells.parquet "
+                          "and result.nc with a cell dimension, figures written by the run);"
+                          " this command reads single-cell results (`mtbsim animate` "
+                          "renders a population)")
     missing = [f for f in RESULT_FILES if not (directory / f).is_file()]
     if missing:
         raise ConfigError(f"{directory}: not a result folder (missing {', '.join(missing)})")
