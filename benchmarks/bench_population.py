@@ -59,7 +59,7 @@ def single_rate(duration: float) -> float:
 
 def population_rate(cells: int, duration: float, threads: int) -> float:
     """Cell-seconds per wall second of a population run."""
-    simulate_population(_population(2, 0.01), threads=1)  # load the kernels
+    simulate_population(_population(2, 0.02), threads=1)  # load the kernels
     s = _population(cells, duration)
     start = time.perf_counter()
     simulate_population(s, threads=threads)
