@@ -48,9 +48,11 @@ def test_background_adds_to_every_source_without_gradient():
 
 
 def test_closed_loop_takes_a_background_field():
-    s = load_scenario("paper-i", field={"kind": "none", "background": ["0 uT", "50 uT",
-                                                                      "0 uT"]})
+    s = load_scenario("paper-i", field={"background": ["0 uT", "50 uT", "0 uT"]})
+    assert s.field.kind == "none"
     assert s.field.background == pytest.approx((0.0, 50e-6, 0.0))
+    with pytest.raises(ConfigError, match=r"^field: in closed loop"):
+        load_scenario("paper-i", field={"kind": "uniform", "vectors": [[1e-3, 0, 0]]})
 
 
 # --- draws ---------------------------------------------------------------------------

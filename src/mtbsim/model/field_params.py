@@ -2,7 +2,7 @@
 
 from typing import Annotated, Literal
 
-from pydantic import Field, model_validator
+from pydantic import Discriminator, Tag, model_validator
 
 from mtbsim.model.records import Finite, Quantity, Record, Vector3
 from mtbsim.physics.magnet import MU0
@@ -108,6 +108,16 @@ class FixedMagnet(_Source):
     """Rotation of the magnet frame about lab +z, rad."""
 
 
+def _field_kind(value):
+    if isinstance(value, dict):
+        return value.get("kind", "none")
+    return getattr(value, "kind", None)
+
+
 FieldSource = Annotated[
-    NoField | UniformField | RotatingField | FixedMagnet, Field(discriminator="kind")
+    Annotated[NoField, Tag("none")] | Annotated[UniformField, Tag("uniform")]
+    | Annotated[RotatingField, Tag("rotating")] | Annotated[FixedMagnet, Tag("magnet")],
+    Discriminator(_field_kind),
 ]
+"""The field source, one record per ``kind`` (default ``"none"``: a ``[field]`` table
+with only a ``background``)."""

@@ -166,8 +166,7 @@ class Scenario(Record):
                 raise ValueError("control: a closed-loop scenario needs a [control] table")
             if not isinstance(self.field, NoField):
                 raise ValueError("field: in closed loop the field comes from the arm's "
-                                 'magnet; remove [field] (or keep kind = "none" with a '
-                                 "background)")
+                                 "magnet; remove [field] (or keep only its background)")
             if not _whole(self.simulation.dt, self.control.sample_time):
                 raise ValueError(f"simulation.dt: {self.simulation.dt:g} s is not a whole "
                                  "multiple of control.sample_time = "
