@@ -92,6 +92,11 @@ def dataset_attributes(scenario: Scenario, information: dict) -> dict:
             "mode": scenario.mode, "provenance": json.dumps(information)}
 
 
+POPULATION_ROW_BYTES = 200
+"""Bytes on disk per cell and output row of a population (netCDF 56, Parquet ~50,
+CSV ~90)."""
+
+
 def output_bytes(scenario: Scenario) -> int:
     """Largest size of a run's time series on disk, bytes: rows x bytes per row of its
     series, uncompressed (the file is zlib-compressed, so smaller by a factor that
@@ -99,6 +104,8 @@ def output_bytes(scenario: Scenario) -> int:
     sim = scenario.simulation
     n_steps, every = step_counts(sim.duration, sim.dt, sim.output_interval)
     rows = n_steps // every + 1  # as in Run
+    if scenario.population is not None:  # tracks in netCDF, Parquet and CSV
+        return rows * scenario.population.size * POPULATION_ROW_BYTES
     series = CLOSED_LOOP_SERIES if scenario.mode == "closed-loop" else SWIMMER_SERIES
     per_row = sum(np.dtype(s.dtype).itemsize * math.prod(len(COORDS[d]) for d in s.dims)
                   for s in series)
@@ -149,6 +156,9 @@ def simulate(scenario: Scenario | str | Path, stream_to: str | Path | None = Non
     """
     if not isinstance(scenario, Scenario):
         scenario = load_scenario(scenario)
+    if scenario.population is not None:
+        raise ValueError("population: a scenario with a [population] runs with "
+                         "mtbsim.simulate_population (or `mtbsim run`)")
     if compile_s is None:
         compile_s = ensure_compiled([scenario])
     information = run_information()
@@ -192,6 +202,10 @@ def _is_step(scenario: Scenario) -> bool:
 
 
 def _metrics_only(scenario: Scenario) -> dict:
+    if scenario.population is not None:  # one thread: studies run many in parallel
+        from mtbsim.app.population import simulate_population
+
+        return simulate_population(scenario, threads=1).metrics
     controller = None
     if scenario.mode == "closed-loop" and scenario.control.kind == "python":
         controller = load_controller(scenario)

@@ -2,7 +2,7 @@
 
 from typing import Annotated, Literal
 
-from pydantic import Field, model_validator
+from pydantic import Discriminator, Tag, model_validator
 
 from mtbsim.model.records import Finite, Quantity, Record, Vector3
 from mtbsim.physics.magnet import MU0
@@ -60,13 +60,22 @@ class Magnet(Record):
         return tuple(m * d / n for d in self.direction)
 
 
-class NoField(Record):
-    """No magnetic field."""
+class _Source(Record):
+    """Fields common to every field source."""
+
+    background: Vector3("magnetic_flux_density") = (0.0, 0.0, 0.0)
+    """Constant lab-frame field added to the source's, T (e.g. the Earth's, 25-65 uT
+    at the surface: IGRF-13, Alken et al., Earth Planets Space 2021; an unshielded
+    lab sees it). Uniform: no gradient."""
+
+
+class NoField(_Source):
+    """No magnetic field (besides ``background``)."""
 
     kind: Literal["none"] = "none"
 
 
-class UniformField(Record):
+class UniformField(_Source):
     """A uniform field, piecewise constant in time: ``vectors[i]`` from ``times[i]``."""
 
     kind: Literal["uniform"] = "uniform"
@@ -86,7 +95,7 @@ class UniformField(Record):
         return self
 
 
-class RotatingField(Record):
+class RotatingField(_Source):
     """A uniform field of constant magnitude rotating in the horizontal plane."""
 
     kind: Literal["rotating"] = "rotating"
@@ -98,7 +107,7 @@ class RotatingField(Record):
     """Field direction at t = 0, measured from lab +x, rad."""
 
 
-class FixedMagnet(Record):
+class FixedMagnet(_Source):
     """A cuboid magnet held still at a given pose."""
 
     kind: Literal["magnet"] = "magnet"
@@ -109,6 +118,16 @@ class FixedMagnet(Record):
     """Rotation of the magnet frame about lab +z, rad."""
 
 
+def _field_kind(value):
+    if isinstance(value, dict):
+        return value.get("kind", "none")
+    return getattr(value, "kind", None)
+
+
 FieldSource = Annotated[
-    NoField | UniformField | RotatingField | FixedMagnet, Field(discriminator="kind")
+    Annotated[NoField, Tag("none")] | Annotated[UniformField, Tag("uniform")]
+    | Annotated[RotatingField, Tag("rotating")] | Annotated[FixedMagnet, Tag("magnet")],
+    Discriminator(_field_kind),
 ]
+"""The field source, one record per ``kind`` (default ``"none"``: a ``[field]`` table
+with only a ``background``)."""

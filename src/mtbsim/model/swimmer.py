@@ -109,6 +109,26 @@ def make_consts(swimmer, fluid, wall, table=None) -> SwimmerConsts:
     )
 
 
+def cell_consts(P: SwimmerConsts, moment: float, tail_rate: float,
+                size: float) -> SwimmerConsts:
+    """The constants of one cell of a population: ``P`` with its own magnetic moment
+    (A m^2), signed tail rate (rad/s) and every length scaled by ``size``.
+
+    Exact Stokes similarity: lengths times ``size`` scale translational resistance by
+    ``size``, the coupling by ``size^2``, rotation by ``size^3``, the propulsive force
+    per rad/s by ``size^2`` and its torque by ``size^3``. The resistive-force model
+    follows from the lengths, and so does the calibrated one: its table is normalised
+    by the head's semi-minor axis (:mod:`mtbsim.physics.hydro.calibrated`), so the
+    shape's one table serves every size.
+    """
+    k = float(size)
+    return P._replace(
+        a=P.a * k, b=P.b * k, r_eq=P.r_eq * k, volume=P.volume * k ** 3,
+        helix_radius=P.helix_radius * k, pitch=P.pitch * k, tail_length=P.tail_length * k,
+        filament_radius=P.filament_radius * k, r_env=P.r_env * k, tail_end=P.tail_end * k,
+        moment=float(moment), tail_rate=float(tail_rate))
+
+
 def make_workspace(P: SwimmerConsts) -> Workspace:
     """Allocate the scratch arrays for ``P``."""
     n = P.n_segments
