@@ -181,7 +181,10 @@ def test_population_alignment_follows_langevin():
     x = 4.0
     s = _population(24, SMALL, swimmer={"tail_rate": 0.0}, noise={"thermal": True},
                     field={"kind": "uniform", "vectors": [[x * kT / m, 0.0, 0.0]]},
-                    simulation={"duration": 3.0, "dt": 1e-3, "output_interval": 0.01})
+                    simulation={"duration": 3.0, "dt": 2.5e-4, "output_interval": 0.01})
+    # the small cells' rotational diffusion is 27 times MSR-1's: at dt = 1 ms the
+    # Euler-Maruyama kick's step error leaves <cos> at 0.47-0.58 (the earlier table's
+    # pitched free space happened to hide it); 0.25 ms gives 0.69-0.70
     r = simulate_population(s)
     a = r.metrics["alignment"]
     assert a["langevin_prediction"] == pytest.approx(langevin(x), rel=1e-3)

@@ -517,8 +517,8 @@ def _run(sources, out: Path, assignments, duration, figures: bool, jobs: int, st
 
 
 def _check_controllers(scenarios) -> None:
-    """Import and build each Python controller once before any run: one that does not
-    import or start is bad input (exit 2), not a failed run."""
+    """Import and build each Python controller once before any run: a controller that
+    cannot be imported or started is bad input (exit 2), not a failed run."""
     from mtbsim.app.controllers import load_controller
 
     for scenario in scenarios:
