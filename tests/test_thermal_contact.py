@@ -49,3 +49,16 @@ def test_the_cli_warns_once_when_a_run_leaves_the_validated_range(tmp_path, capf
     code = main(["run", "msr1-bulk", "--duration", "0.05", "--out", str(tmp_path), "--quiet"])
     assert code == 0
     assert "validated clearance" not in capfd.readouterr().err
+
+
+def test_the_report_shows_the_time_outside_the_validated_range(tmp_path):
+    from mtbsim.app.report import write_report
+
+    low = mtbsim.load_scenario("msr1-wall", **{"simulation.duration": 0.05,
+                                               "initial.position": [0.0, 0.0, 0.33e-6]})
+    mtbsim.simulate(low).save(tmp_path / "low", figures=False)
+    html = write_report(tmp_path / "low").read_text(encoding="utf-8")
+    assert "<h2>Validity</h2>" in html and "validated clearance (37.2 nm" in html
+    mtbsim.simulate(mtbsim.load_scenario("msr1-wall", **{"simulation.duration": 0.05})).save(
+        tmp_path / "ok", figures=False)
+    assert "<h2>Validity</h2>" not in write_report(tmp_path / "ok").read_text(encoding="utf-8")
