@@ -285,10 +285,14 @@ def test_an_interrupted_study_keeps_its_finished_rows_and_resumes(tmp_path, clie
         _thread.interrupt_main()
 
     watcher = threading.Thread(target=interrupt_after_the_first_part, daemon=True)
+    # as from a terminal, also where the suite was started in the background (SIGINT
+    # then inherited as ignored, and interrupt_main does nothing)
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
     watcher.start()
     with pytest.raises(KeyboardInterrupt):
         run_study(tree, out, client=client, progress=False, evaluate=_slow_identity)
     watcher.join()
+    signal.signal(signal.SIGINT, previous)
     kept = read_runs(out)
     assert 0 < len(kept) < 40 and kept["run_id"].is_unique
     res = run_study(tree, out, client=client, progress=False, evaluate=_slow_identity)

@@ -132,6 +132,12 @@ if __name__ == "__main__":
 
 # -- item 4: Ctrl-C --------------------------------------------------------------------
 
+def _default_sigint():
+    """In the child: SIGINT as from a terminal, also where the suite was started in the
+    background (which leaves it ignored, and inherited so)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def test_ctrl_c_on_a_study_is_one_line_and_exit_130(tmp_path):
     """A 30-line KeyboardInterrupt traceback; the terminal sends SIGINT to the whole
     process group (the workers too)."""
@@ -142,7 +148,7 @@ def test_ctrl_c_on_a_study_is_one_line_and_exit_130(tmp_path):
     with subprocess.Popen([sys.executable, "-m", "mtbsim.app.cli", "study", str(path),
                            "--out", str(out), "--workers", "2", "--no-progress"],
                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                          start_new_session=True) as proc:
+                          start_new_session=True, preexec_fn=_default_sigint) as proc:
         try:
             deadline = time.monotonic() + 240
             while not RunStore(out).parts():
