@@ -25,3 +25,16 @@ def test_a_figure_is_printed_with_its_ratio_to_the_baseline_and_a_regression_mar
     assert "1.1x" in faster and "!" not in faster  # more runs/s is better
     assert bench.ratio_text(0.3, "s", None) == ""  # no baseline: no ratio
     assert bench._load_baseline(tmp_path / "missing.json") == {}
+
+
+def test_the_closed_loop_benchmark_runs_its_warm_ups():
+    """Its rig warm-up was shorter than the camera's latency, which a scenario may no
+    longer be (issue 20): `mtbsim bench` stopped with a ConfigError."""
+    from mtbsim.app.bench import closed_loop
+
+    rows = []
+    closed_loop(rows)
+    names = [r[0] for r in rows]
+    assert "paper-i real-time factor (simulated / wall)" in names
+    assert any("thermal noise + Kalman camera" in n for n in names)
+    assert all(r[1] > 0 for r in rows if r[2] in ("s", "x"))

@@ -104,7 +104,8 @@ def closed_loop(rows: list) -> float:
     rows.append(("paper-i, 4 s simulated, end to end", t, "s"))
     rows.append(("paper-i real-time factor (simulated / wall)", sim.duration / t, "x"))
     rig = load_scenario("paper-i", **{"noise.thermal": True, "sensing.estimator": "kalman"})
-    simulate(load_scenario("paper-i", **{"noise.thermal": True, "simulation.duration": 0.01,
+    # warm-up: longer than the camera's latency (a shorter run is refused)
+    simulate(load_scenario("paper-i", **{"noise.thermal": True, "simulation.duration": 0.1,
                                          "sensing.estimator": "kalman"}))
     t_rig = np.inf
     for _ in range(3):  # interleaved with paper-i: a shared machine's load drifts
