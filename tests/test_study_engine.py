@@ -31,16 +31,6 @@ kind = "grid"
 """
 
 
-@pytest.fixture(scope="module")
-def client():
-    from dask.distributed import Client, LocalCluster
-
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                      dashboard_address=":0", silence_logs=logging.ERROR) as cluster, \
-            Client(cluster) as c:
-        yield c
-
-
 @pytest.fixture
 def study_file(tmp_path):
     path = tmp_path / "grid.toml"

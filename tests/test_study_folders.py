@@ -2,7 +2,6 @@
 worker lost during the warm-up, Ctrl-C, what `mtbsim tune` and a Sobol study say."""
 
 import json
-import logging
 import math
 import os
 import signal
@@ -17,16 +16,6 @@ from mtbsim.app.cli import main
 from mtbsim.app.result import OutputError
 from mtbsim.app.studies import read_runs, run_study
 from mtbsim.app.studies.store import RunStore
-
-
-@pytest.fixture(scope="module")
-def client():
-    from dask.distributed import Client, LocalCluster
-
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                      dashboard_address=":0", silence_logs=logging.ERROR) as cluster, \
-            Client(cluster) as c:
-        yield c
 
 
 def _square(point):

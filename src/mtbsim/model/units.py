@@ -187,18 +187,10 @@ def to_si(value, dimension: str) -> float:
         When the string cannot be parsed or its unit has another dimension; the message
         names both dimensions in words ("expected an angular rate, got a mass").
     """
-    if isinstance(value, bool):
-        raise ValueError(f"expected a number, got {value!r}")
-    if isinstance(value, int | float):
-        return float(value)
-    if not isinstance(value, str):
-        raise ValueError(f"expected a number or a quantity string, got {value!r}")
-    match = _QUANTITY.match(value)
-    if match is None:
-        raise ValueError(f"cannot read {value!r} as '<number> <unit>'")
+    match = _quantity_match(value)
+    if isinstance(match, float):
+        return match
     number, unit = float(match.group(1)), match.group(2)
-    if unit == "":
-        return number
     ureg, parsed = _parse(value, unit)
     target = ureg.Unit(DIMENSIONS[dimension].unit)
     try:
@@ -215,6 +207,29 @@ def to_si(value, dimension: str) -> float:
         raise ValueError(f"expected {DIMENSIONS[dimension].words}, got "
                          f"{_words(ureg, quantity.dimensionality)} ({value!r})")
     return _scaled(match.group(1), float(quantity.to(target).magnitude))
+
+
+def _quantity_match(value):
+    """A plain number (or a string without a unit) as a float, else the match of
+    ``"<number> <unit>"``.
+
+    Raises
+    ------
+    ValueError
+        For a bool, another type, or a string that is not a quantity.
+    """
+    if isinstance(value, bool):
+        raise ValueError(f"expected a number, got {value!r}")
+    if isinstance(value, int | float):
+        return float(value)
+    if not isinstance(value, str):
+        raise ValueError(f"expected a number or a quantity string, got {value!r}")
+    match = _QUANTITY.match(value)
+    if match is None:
+        raise ValueError(f"cannot read {value!r} as '<number> <unit>'")
+    if match.group(2) == "":
+        return float(match.group(1))
+    return match
 
 
 def _scaled(number: str, factor: float) -> float:
@@ -238,17 +253,9 @@ def to_unit(value, unit: str) -> float:
     ValueError
         When the string cannot be parsed or its unit is not convertible to ``unit``.
     """
-    if isinstance(value, bool):
-        raise ValueError(f"expected a number, got {value!r}")
-    if isinstance(value, int | float):
-        return float(value)
-    if not isinstance(value, str):
-        raise ValueError(f"expected a number or a quantity string, got {value!r}")
-    match = _QUANTITY.match(value)
-    if match is None:
-        raise ValueError(f"cannot read {value!r} as '<number> <unit>'")
-    if match.group(2) == "":
-        return float(match.group(1))
+    match = _quantity_match(value)
+    if isinstance(match, float):
+        return match
     ureg, parsed = _parse(value, match.group(2))
     target = ureg.Unit("dimensionless" if unit == "1" else unit)
     try:

@@ -12,7 +12,7 @@ comparison. No wall: every pose.
 
 import numpy as np
 
-from mtbsim.physics.hydro.calibrated import GAP_NODES, body_clearance
+from mtbsim.physics.hydro.calibrated import GAP_NODES, body_clearances
 
 
 def envelope_of(scenario) -> dict:
@@ -47,8 +47,9 @@ class EnvelopeTracker:
         w, x, y, z = quat.T
         st = np.clip(2 * (x * z - w * y), -1.0, 1.0)  # R[2, 0]: sine of the pitch
         ct = np.sqrt(1.0 - st * st)
-        c = np.array([body_clearance(h - self.z_wall, s, k, *self.geometry)
-                      for h, s, k in zip(pos[:, 2], st, ct, strict=True)])
+        c = np.empty(len(pos))
+        body_clearances(np.ascontiguousarray(pos[:, 2]) - self.z_wall, st, ct,
+                        *self.geometry, c)
         self.outside += int(np.count_nonzero(c < self.bound))
         self.min_clearance = min(self.min_clearance, float(c.min()))
 

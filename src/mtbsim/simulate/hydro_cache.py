@@ -40,8 +40,9 @@ from mtbsim.physics.hydro.stokeslets import extrapolated_problem
 
 FORMAT_VERSION = 5
 SECONDS_PER_NODE = 0.8
-"""Measured cost of one extrapolated reference node near the wall on one core of the
-2-core development machine (resolutions 6 and 8), for the announced build time."""
+"""Cost, s, of one sample of a node (one angle ``psi``: the reference at resolutions 6
+and 8) on one core of the 2-core development machine, averaged over a table's nodes
+(measured idle; near the wall up to 1.3 s), for the announced build time."""
 
 
 class HydroTableError(ValueError):

@@ -91,6 +91,13 @@ def body_clearance(height, st, ct, a, b, r_env, tail_end):
     return height - lowest_offset(st, ct, a, b, r_env, tail_end)
 
 
+@njit(cache=True)
+def body_clearances(heights, st, ct, a, b, r_env, tail_end, out):
+    """:func:`body_clearance` of many poses into ``out`` (arrays of the same length)."""
+    for i in range(heights.shape[0]):
+        out[i] = body_clearance(heights[i], st[i], ct[i], a, b, r_env, tail_end)
+
+
 def tail_rotation(pitch, psi):
     """Tail frame -> heading frame rotation ``Ry(-pitch) Rx(psi)`` (nose up for pitch > 0)."""
     c, s = np.cos(pitch), np.sin(pitch)
