@@ -24,6 +24,7 @@ import numpy as np
 from numba import njit
 
 from mtbsim.physics.linalg import apply_inverse_transpose
+from mtbsim.physics.typing import FloatArray
 
 BOLTZMANN = 1.380649e-23
 """Boltzmann constant k_B, J/K (exact in the 2019 SI)."""
@@ -49,15 +50,16 @@ def _uniform(key, i):
 
 
 @njit(cache=True)
-def stream_key(seed, stream, counter):
-    """uint64 key of the deviates of ``(seed, stream, counter)`` (all non-negative ints)."""
+def stream_key(seed: int, stream: int, counter: int) -> int:
+    """uint64 key of the deviates of ``(seed, stream, counter)`` (all non-negative ints);
+    an ``int`` when called from Python."""
     k = _mix(np.uint64(seed) + _GOLDEN)
     k = _mix(k ^ (np.uint64(stream) * _M1))
     return _mix(k ^ (np.uint64(counter) * _M2))
 
 
 @njit(cache=True)
-def normal_deviates(seed, stream, counter, out):
+def normal_deviates(seed: int, stream: int, counter: int, out: FloatArray) -> None:
     """Fill ``out`` with standard normal deviates of ``(seed, stream, counter)``.
 
     Box-Muller on pairs of counter-based uniforms; a pure function of its arguments.
@@ -74,7 +76,7 @@ def normal_deviates(seed, stream, counter, out):
 
 
 @njit(cache=True, error_model="numpy")
-def rotate_quaternion(q, theta):
+def rotate_quaternion(q: FloatArray, theta: FloatArray) -> None:
     """Turn the body -> lab quaternion ``q`` in place by the lab-frame rotation vector
     ``theta`` (rad): ``q <- exp(theta) q`` (Hamilton product), renormalised."""
     ang = np.sqrt(theta[0] ** 2 + theta[1] ** 2 + theta[2] ** 2)
@@ -94,7 +96,8 @@ def rotate_quaternion(q, theta):
 
 
 @njit(cache=True, error_model="numpy")
-def brownian_displacement(L, kT, dt, xi, out):
+def brownian_displacement(L: FloatArray, kT: float, dt: float, xi: FloatArray,
+                          out: FloatArray) -> None:
     """Thermal displacement ``sqrt(2 kT dt) L^-T xi`` (m, rad) of one Euler-Maruyama step.
 
     ``L`` is the lower Cholesky factor of the resistance ``K`` (SI), ``kT`` in J,

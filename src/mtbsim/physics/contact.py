@@ -10,9 +10,12 @@ All torques are about a reference point ``ref`` (the head centre).
 import numpy as np
 from numba import njit
 
+from mtbsim.physics.typing import FloatArray
+
 
 @njit(cache=True, error_model="numpy")
-def ellipsoid_lowest_point(centre, R, a, b, out):
+def ellipsoid_lowest_point(centre: FloatArray, R: FloatArray, a: float, b: float,
+                           out: FloatArray) -> None:
     """Lowest point of a prolate spheroid (semi-axes a, b, b along body x, y, z).
 
     Parameters
@@ -43,7 +46,7 @@ def ellipsoid_lowest_point(centre, R, a, b, out):
 
 
 @njit(cache=True, error_model="numpy")
-def penetration(z, radius, z_wall):
+def penetration(z: float, radius: float, z_wall: float) -> float:
     """Penetration depth, m, of a body surface point into the wall (<= 0: no contact).
 
     ``z`` is the height of the sample point (m), ``radius`` the distance from it to the
@@ -54,7 +57,7 @@ def penetration(z, radius, z_wall):
 
 
 @njit(cache=True, error_model="numpy")
-def add_normal_force(point, ref, fz, F):
+def add_normal_force(point: FloatArray, ref: FloatArray, fz: float, F: FloatArray) -> None:
     """Add a wall-normal force ``fz`` (N, along +z) acting at ``point`` to ``F``.
 
     ``F = [force; torque about ref]``; the torque is ``(point - ref) x (0, 0, fz)``.
@@ -65,7 +68,7 @@ def add_normal_force(point, ref, fz, F):
 
 
 @njit(cache=True, error_model="numpy")
-def add_normal_damper(point, ref, c, K):
+def add_normal_damper(point: FloatArray, ref: FloatArray, c: float, K: FloatArray) -> None:
     """Add a wall-normal damper ``c`` (N s/m) at ``point`` to the resistance ``K``.
 
     The damper resists the point's normal velocity
@@ -81,7 +84,7 @@ def add_normal_damper(point, ref, c, K):
 
 
 @njit(cache=True, error_model="numpy")
-def normal_velocity(point, ref, v):
+def normal_velocity(point: FloatArray, ref: FloatArray, v: FloatArray) -> float:
     """Wall-normal velocity (m/s) of a body point for the rigid-body velocity ``v``.
 
     ``v = [U; Omega]`` in the lab, about ``ref``: ``v_z = U_z + (Omega x r)_z``.

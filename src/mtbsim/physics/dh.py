@@ -34,6 +34,8 @@ points along ``+y_lab``.
 import numpy as np
 from numba import njit
 
+from mtbsim.physics.typing import FloatArray, IntArray
+
 REVOLUTE = 0
 """Joint type code: the joint coordinate adds to the DH ``theta`` (rad)."""
 PRISMATIC = 1
@@ -44,7 +46,7 @@ PPR_MAGNET_OFFSET = 0.02
 
 
 @njit(cache=True)
-def dh_transform(alpha, a, d, theta, out):
+def dh_transform(alpha: float, a: float, d: float, theta: float, out: FloatArray) -> None:
     """Standard DH link transform ``A = Rz(theta) Tz(d) Tx(a) Rx(alpha)``.
 
     Parameters
@@ -103,7 +105,8 @@ def _right_multiply_dh(T, alpha, a, d, theta):
 
 
 @njit(cache=True)
-def forward_kinematics(table, joint_types, q, base, out):
+def forward_kinematics(table: FloatArray, joint_types: IntArray | tuple[int, ...], q: FloatArray,
+                       base: FloatArray, out: FloatArray) -> None:
     """Lab <- tool transform of a serial DH chain.
 
     Parameters
@@ -134,7 +137,8 @@ def forward_kinematics(table, joint_types, q, base, out):
         _right_multiply_dh(out, table[i, 0], table[i, 1], d, theta)
 
 
-def tool_pose(table, joint_types, q, base):
+def tool_pose(table: FloatArray, joint_types: IntArray | tuple[int, ...], q: FloatArray,
+              base: FloatArray) -> FloatArray:
     """Allocating wrapper of ``forward_kinematics``: returns the (4, 4) lab <- tool transform."""
     out = np.empty((4, 4))
     forward_kinematics(
@@ -144,7 +148,7 @@ def tool_pose(table, joint_types, q, base):
     return out
 
 
-def ppr_dh_table(magnet_offset=PPR_MAGNET_OFFSET):
+def ppr_dh_table(magnet_offset: float = PPR_MAGNET_OFFSET) -> FloatArray:
     """Constant parts of the paper's Table I, shape (3, 4), rows ``[alpha, a, d, theta]``.
 
     The joint coordinates ``q = [d1, d2, theta3]`` are added by ``forward_kinematics``
@@ -157,12 +161,12 @@ def ppr_dh_table(magnet_offset=PPR_MAGNET_OFFSET):
     ])
 
 
-def ppr_joint_types():
+def ppr_joint_types() -> IntArray:
     """Joint types of the PPR arm: ``[PRISMATIC, PRISMATIC, REVOLUTE]`` (int64)."""
     return np.array([PRISMATIC, PRISMATIC, REVOLUTE], dtype=np.int64)
 
 
-def ppr_base_rotation():
+def ppr_base_rotation() -> FloatArray:
     """Lab <- DH-base rotation of the PPR arm (columns: ``x0, y0, z0`` in the lab).
 
     ``x0 = -z_lab`` (tool z up), ``y0 = +x_lab`` (``d2``), ``z0 = -y_lab`` (``d1``);
@@ -175,7 +179,7 @@ def ppr_base_rotation():
     ])
 
 
-def ppr_base(origin):
+def ppr_base(origin: FloatArray) -> FloatArray:
     """Lab <- DH-base transform of the PPR arm with the base origin at ``origin`` (m).
 
     At ``q = 0`` the frame-2 origin coincides with the base origin and stays at its
@@ -189,7 +193,8 @@ def ppr_base(origin):
 
 
 @njit(cache=True)
-def ppr_ik_coefficients(base, table, out7, work):
+def ppr_ik_coefficients(base: FloatArray, table: FloatArray, out7: FloatArray,
+                        work: FloatArray) -> None:
     """Affine inverse-kinematics map of the PPR arm, from the DH forward kinematics.
 
     Writes ``out7 = [p0x, p0y, e1x, e1y, e2x, e2y, turn]``: the tool origin at
@@ -227,7 +232,7 @@ def ppr_ik_coefficients(base, table, out7, work):
 
 
 @njit(cache=True)
-def ppr_ik_apply(coef, x, y, yaw, out3):
+def ppr_ik_apply(coef: FloatArray, x: float, y: float, yaw: float, out3: FloatArray) -> None:
     """Joint values ``[d1, d2, theta3]`` for a tool position and heading (lab), given
     the map of :func:`ppr_ik_coefficients` (Cramer's rule on the 2x2 system)."""
     e1x, e1y, e2x, e2y = coef[2], coef[3], coef[4], coef[5]
@@ -240,7 +245,8 @@ def ppr_ik_apply(coef, x, y, yaw, out3):
 
 
 @njit(cache=True)
-def ppr_inverse_kinematics(base, table, x, y, yaw, out3, work):
+def ppr_inverse_kinematics(base: FloatArray, table: FloatArray, x: float, y: float, yaw: float,
+                           out3: FloatArray, work: FloatArray) -> None:
     """Joint values of the PPR arm for a tool position and heading in the lab.
 
     Parameters

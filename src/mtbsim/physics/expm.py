@@ -23,6 +23,8 @@ diagonal similarity first (see ``motor.joint_propagate``).
 import numpy as np
 from numba import njit
 
+from mtbsim.physics.typing import FloatArray
+
 EXPM_N = 3
 """Size n of ``B``; the work array is (EXPM_SLOTS, EXPM_N, EXPM_N + 1)."""
 EXPM_SLOTS = 8
@@ -49,7 +51,7 @@ _THETA9 = 2.097847961257068e0
 _THETA13 = 5.371920351148152e0
 
 
-def expm_work():
+def expm_work() -> FloatArray:
     """Work array of ``expm_affine``: shape (EXPM_SLOTS, EXPM_N, EXPM_N + 1)."""
     return np.empty((EXPM_SLOTS, EXPM_N, EXPM_N + 1))
 
@@ -202,7 +204,7 @@ def _pade13(W):
 
 
 @njit(cache=True)
-def expm_affine(W):
+def expm_affine(W: FloatArray) -> None:
     """Exponential of the augmented matrix ``[[B, g], [0, 0]]`` (Higham 2005, Alg. 2.3).
 
     Parameters

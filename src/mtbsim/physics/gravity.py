@@ -7,7 +7,7 @@ STANDARD_GRAVITY = 9.80665
 
 
 @njit(cache=True)
-def net_weight(volume, rho_body, rho_fluid, g):
+def net_weight(volume: float, rho_body: float, rho_fluid: float, g: float) -> float:
     """Vertical force of weight plus buoyancy, N (negative: sinks).
 
     ``F_z = -V (rho_body - rho_fluid) g`` with gravity along lab -z (paper eq. 6).

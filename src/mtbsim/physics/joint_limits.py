@@ -46,6 +46,7 @@ from numba import njit
 from mtbsim.physics.dh import PRISMATIC, REVOLUTE
 from mtbsim.physics.linalg import wrap_angle
 from mtbsim.physics.motor import joint_propagate
+from mtbsim.physics.typing import FloatArray
 
 SIDE_JOINT = 0
 """Side of the limit from ``sgn(q)`` (literal reading of eqs. 10-12)."""
@@ -63,7 +64,8 @@ energy in, resistive loss, impact loss, work done on the moving bound (J)."""
 
 
 @njit(cache=True)
-def limit_stiffness_damping(kind, E, nu, kappa, mass, xi):
+def limit_stiffness_damping(kind: int, E: float, nu: float, kappa: float, mass: float,
+                            xi: float) -> tuple[float, float]:
     """Penalty stiffness and damping of a joint limit (paper, text below eq. 12).
 
     Parameters
@@ -100,7 +102,7 @@ def limit_stiffness_damping(kind, E, nu, kappa, mass, xi):
 
 
 @njit(cache=True)
-def restitution(xi, damping_rule):
+def restitution(xi: float, damping_rule: int) -> float:
     """Restitution of the penalty spring-damper of damping ratio ``xi`` at an impact.
 
     The element ``p'' + 2 xi omega p' + omega^2 p = 0`` entered at ``p = 0`` with speed
@@ -128,7 +130,8 @@ def restitution(xi, damping_rule):
 
 
 @njit(cache=True)
-def limit_bounds(q_sw, rate, lead, side_rule, origin):
+def limit_bounds(q_sw: float, rate: float, lead: float, side_rule: int,
+                 origin: float) -> tuple[float, float, float, float]:
     """Allowed interval of a joint and the velocities of its ends.
 
     Parameters
@@ -169,7 +172,8 @@ def limit_bounds(q_sw, rate, lead, side_rule, origin):
 
 
 @njit(cache=True)
-def limit_bounds_angle(theta, theta_sw, rate, lead, side_rule):
+def limit_bounds_angle(theta: float, theta_sw: float, rate: float, lead: float,
+                       side_rule: int) -> tuple[float, float, float, float]:
     """:func:`limit_bounds` of the yaw joint (eq. 12 with its wrap-around).
 
     ``theta_sw`` is taken on the joint's branch, ``theta - wrap(theta - theta_sw)``;
@@ -255,7 +259,9 @@ def _add(energies, charge, e_in, loss):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def may_reach_bound(x, V, dur, lo, u_lo, hi, u_hi, M, rho_M, G_t, G_b, R, L):
+def may_reach_bound(x: FloatArray, V: float, dur: float, lo: float, u_lo: float, hi: float,
+                    u_hi: float, M: float, rho_M: float, G_t: float, G_b: float, R: float,
+                    L: float) -> bool:
     """False when no free motion over ``dur`` from ``x`` can reach a bound (at the
     segment's start ``lo``, ``hi``).
 
@@ -287,8 +293,10 @@ def may_reach_bound(x, V, dur, lo, u_lo, hi, u_hi, M, rho_M, G_t, G_b, R, L):
 
 
 @njit(cache=True, error_model="numpy")
-def limited_segment(x, V, dur, t_off, lo, u_lo, hi, u_hi, e_rest, t_contact, M, G_t, G_b,
-                    R, L, energies, xt, work):
+def limited_segment(x: FloatArray, V: float, dur: float, t_off: float, lo: float, u_lo: float,
+                    hi: float, u_hi: float, e_rest: float, t_contact: float, M: float, G_t: float,
+                    G_b: float, R: float, L: float, energies: FloatArray, xt: FloatArray,
+                    work: FloatArray) -> None:
     """Advance one joint over a segment of constant voltage against its moving bounds.
 
     Parameters

@@ -7,9 +7,11 @@ hot loops allocate nothing.
 import numpy as np
 from numba import njit
 
+from mtbsim.physics.typing import FloatArray
+
 
 @njit(cache=True, error_model="numpy")
-def quat_to_matrix(q, out):
+def quat_to_matrix(q: FloatArray, out: FloatArray) -> None:
     """Rotation matrix of a unit quaternion ``q = [w, x, y, z]`` (body -> lab).
 
     The quaternion is normalised on the fly, so a slightly drifted state is harmless.
@@ -31,7 +33,7 @@ def quat_to_matrix(q, out):
 
 
 @njit(cache=True, error_model="numpy")
-def quat_rate(q, omega, out):
+def quat_rate(q: FloatArray, omega: FloatArray, out: FloatArray) -> None:
     """Time derivative of the body->lab quaternion for a lab-frame angular velocity.
 
     ``dq/dt = 0.5 * [0, omega] (x) q`` (Hamilton product, lab-frame ``omega``, rad/s).
@@ -45,7 +47,7 @@ def quat_rate(q, omega, out):
 
 
 @njit(cache=True, error_model="numpy")
-def cholesky_lower(A, L):
+def cholesky_lower(A: FloatArray, L: FloatArray) -> bool:
     """Lower Cholesky factor ``L`` of the symmetric positive definite ``A`` (lower
     triangle read). Returns False when ``A`` is not positive definite."""
     n = A.shape[0]
@@ -68,7 +70,7 @@ def cholesky_lower(A, L):
 
 
 @njit(cache=True, error_model="numpy")
-def bracket(xs, x):
+def bracket(xs: FloatArray, x: float) -> int:
     """Index ``i`` with ``xs[i] <= x < xs[i + 1]`` (bisection) in the strictly
     increasing ``xs``, for ``xs[0] <= x < xs[-1]``: the interval of a piecewise-linear
     interpolation."""
@@ -83,7 +85,7 @@ def bracket(xs, x):
 
 
 @njit(cache=True, error_model="numpy")
-def apply_inverse_transpose(L, b, x):
+def apply_inverse_transpose(L: FloatArray, b: FloatArray, x: FloatArray) -> None:
     """``x = L^-T b`` for a lower triangular ``L`` (``x`` may be ``b``): ``x`` has
     covariance ``(L L^T)^-1`` when ``b ~ N(0, I)``; the back substitution of
     :func:`cholesky_solve`."""
@@ -96,7 +98,7 @@ def apply_inverse_transpose(L, b, x):
 
 
 @njit(cache=True, error_model="numpy")
-def cholesky_solve(L, b, x):
+def cholesky_solve(L: FloatArray, b: FloatArray, x: FloatArray) -> None:
     """``x = (L L^T)^-1 b`` for a lower triangular ``L``."""
     n = L.shape[0]
     for i in range(n):
@@ -108,7 +110,7 @@ def cholesky_solve(L, b, x):
 
 
 @njit(cache=True, error_model="numpy")
-def solve_spd(A, b, work, x):
+def solve_spd(A: FloatArray, b: FloatArray, work: FloatArray, x: FloatArray) -> bool:
     """Solve ``A x = b`` for a symmetric positive definite ``A`` by Cholesky.
 
     Parameters
@@ -134,7 +136,7 @@ def solve_spd(A, b, work, x):
 
 
 @njit(cache=True, error_model="numpy")
-def wrap_angle(x):
+def wrap_angle(x: float) -> float:
     """Angle ``x`` (rad) wrapped into ``(-pi, pi]``; returned unchanged if already inside."""
     if -np.pi < x <= np.pi:
         return x

@@ -68,6 +68,9 @@ import math
 
 import numpy as np
 from numba import njit
+from numpy.typing import ArrayLike
+
+from mtbsim.physics.typing import FloatArray
 
 MU0 = 1.25663706212e-6
 """Vacuum permeability (N/A^2), CODATA 2018."""
@@ -326,7 +329,8 @@ def _cuboid_xyz(x, y, z, a, b, c, mx, my, mz, B_out, G_out):
 
 
 @njit(cache=True)
-def cuboid_field_gradient_at(p, dimension, magnetization, B_out, G_out):
+def cuboid_field_gradient_at(p: FloatArray, dimension: FloatArray, magnetization: FloatArray,
+                             B_out: FloatArray, G_out: FloatArray) -> None:
     """Field and field gradient of a uniformly magnetised cuboid at one point.
 
     Paper eq. (5) (Furlani's closed form with the corrected ``F2``), generalised to any
@@ -356,7 +360,8 @@ def cuboid_field_gradient_at(p, dimension, magnetization, B_out, G_out):
 
 
 @njit(cache=True)
-def dipole_field_gradient_at(p, moment, B_out, G_out):
+def dipole_field_gradient_at(p: FloatArray, moment: FloatArray, B_out: FloatArray,
+                             G_out: FloatArray) -> None:
     """Field and gradient of a point dipole at the origin.
 
     Parameters
@@ -379,7 +384,9 @@ def dipole_field_gradient_at(p, moment, B_out, G_out):
 
 
 @njit(cache=True)
-def magnet_field_in_lab(p_lab, centre, R_mag, dimension, magnetization, B_out, G_out):
+def magnet_field_in_lab(p_lab: FloatArray, centre: FloatArray, R_mag: FloatArray,
+                        dimension: FloatArray, magnetization: FloatArray, B_out: FloatArray,
+                        G_out: FloatArray) -> None:
     """Field and gradient of a cuboid magnet placed and oriented in the lab frame.
 
     The point is taken into the magnet frame, ``p = R^T (p_lab - centre)``, the field is
@@ -435,7 +442,8 @@ def _rotate_in_place(R, B, G):
 
 
 @njit(cache=True)
-def magnetic_wrench(m, B, G, F_out, T_out):
+def magnetic_wrench(m: FloatArray, B: FloatArray, G: FloatArray, F_out: FloatArray,
+                    T_out: FloatArray) -> None:
     """Force and torque on a point magnetic moment (paper eq. (4)).
 
     ``F = grad(m . B) = G^T m`` (``F_j = sum_i m_i dB_i/dx_j``; equal to ``(m . grad) B``
@@ -490,7 +498,7 @@ def _field_and_gradient(points, dimension, magnetization):
     return B, G
 
 
-def cuboid_field(points, dimension, magnetization):
+def cuboid_field(points: ArrayLike, dimension: ArrayLike, magnetization: ArrayLike) -> FloatArray:
     """Field of a uniformly magnetised cuboid at many points (magnet frame).
 
     Parameters
@@ -510,7 +518,8 @@ def cuboid_field(points, dimension, magnetization):
     return _field_and_gradient(points, dimension, magnetization)[0]
 
 
-def cuboid_field_gradient(points, dimension, magnetization):
+def cuboid_field_gradient(points: ArrayLike, dimension: ArrayLike,
+                          magnetization: ArrayLike) -> FloatArray:
     """Field gradient of a uniformly magnetised cuboid at many points (magnet frame).
 
     Parameters

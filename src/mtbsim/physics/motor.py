@@ -34,21 +34,22 @@ from numba import njit
 
 from mtbsim.physics.dh import PRISMATIC, REVOLUTE
 from mtbsim.physics.expm import expm_affine, expm_work
+from mtbsim.physics.typing import FloatArray
 
 
-def joint_work():
+def joint_work() -> FloatArray:
     """Scratch memory for ``joint_propagate`` (the ``expm_affine`` work array, (8, 3, 4))."""
     return expm_work()
 
 
 @njit(cache=True)
-def back_emf_constant(speed_constant):
+def back_emf_constant(speed_constant: float) -> float:
     """Back-EMF constant ``K_b = 60 / (2 pi k_n)``, V s/rad, from ``k_n`` in rpm/V."""
     return 60.0 / (2.0 * np.pi * speed_constant)
 
 
 @njit(cache=True)
-def joint_gains(kind, K_t, K_b, r, kappa):
+def joint_gains(kind: int, K_t: float, K_b: float, r: float, kappa: float) -> tuple[float, float]:
     """Joint-side motor gains ``(G_t, G_b)`` through gear and screw (NOTES.md, eq. 8 fix).
 
     Parameters
@@ -80,7 +81,7 @@ def joint_gains(kind, K_t, K_b, r, kappa):
 
 
 @njit(cache=True)
-def joint_inertia(kind, link_inertia, J_rotor, r, kappa):
+def joint_inertia(kind: int, link_inertia: float, J_rotor: float, r: float, kappa: float) -> float:
     """Effective joint inertia ``M_eff``, kg (prismatic) or kg m^2 (revolute).
 
     ``link_inertia`` is the diagonal entry ``D_jj`` of the arm's mass matrix (see
@@ -96,7 +97,7 @@ def joint_inertia(kind, link_inertia, J_rotor, r, kappa):
 
 
 @njit(cache=True)
-def ppr_mass_diagonal(m1, m2, m3, I3z):
+def ppr_mass_diagonal(m1: float, m2: float, m3: float, I3z: float) -> tuple[float, float, float]:
     """Diagonal ``(D11, D22, D33) = (m1 + m2 + m3, m2 + m3, I3z)`` of the PPR mass matrix.
 
     Paper, text below eq. (9): kg, kg, kg m^2 (``I3z``: the magnet's mass moment of
@@ -106,7 +107,9 @@ def ppr_mass_diagonal(m1, m2, m3, I3z):
 
 
 @njit(cache=True)
-def joint_propagate(x, V, dt, M_eff, G_t, G_b, R, L, k_lim, b_lim, q_anchor, out3, work):
+def joint_propagate(x: FloatArray, V: float, dt: float, M_eff: float, G_t: float, G_b: float,
+                    R: float, L: float, k_lim: float, b_lim: float, q_anchor: float,
+                    out3: FloatArray, work: FloatArray) -> tuple[float, float, float]:
     """Exact step of one joint's linear electromechanical ODE over ``dt``.
 
     Parameters
@@ -204,7 +207,9 @@ def joint_propagate(x, V, dt, M_eff, G_t, G_b, R, L, k_lim, b_lim, q_anchor, out
 
 
 @njit(cache=True)
-def step_energies(V, dt, M_eff, G_t, G_b, R, L, k_lim, z0, v0, i0, dq, dv, di):
+def step_energies(V: float, dt: float, M_eff: float, G_t: float, G_b: float, R: float, L: float,
+                  k_lim: float, z0: float, v0: float, i0: float, dq: float, dv: float,
+                  di: float) -> tuple[float, float, float]:
     """Charge, electrical energy in and dissipation of one exact step (see
     :func:`joint_propagate`), from the increments ``dq, dv, di`` and the start state
     ``(z0 = q0 - q_anchor, v0, i0)``.
@@ -224,7 +229,9 @@ def step_energies(V, dt, M_eff, G_t, G_b, R, L, k_lim, z0, v0, i0, dq, dv, di):
 
 
 @njit(cache=True)
-def joint_step_map(dt, M_eff, G_t, G_b, R, L, k_lim, b_lim, Phi, g, work):
+def joint_step_map(dt: float, M_eff: float, G_t: float, G_b: float, R: float, L: float,
+                   k_lim: float, b_lim: float, Phi: FloatArray, g: FloatArray,
+                   work: FloatArray) -> None:
     """Transition matrix and voltage response of one joint over a fixed step ``dt``.
 
     With ``z = [q - q_anchor, qdot, I]`` the step is ``z(dt) = Phi z(0) + g V`` for a
@@ -248,7 +255,9 @@ def joint_step_map(dt, M_eff, G_t, G_b, R, L, k_lim, b_lim, Phi, g, work):
 
 
 @njit(cache=True)
-def joint_propagate_mapped(x, V, dt, Phi, g, M_eff, G_t, G_b, R, L, k_lim, q_anchor, out3):
+def joint_propagate_mapped(x: FloatArray, V: float, dt: float, Phi: FloatArray, g: FloatArray,
+                           M_eff: float, G_t: float, G_b: float, R: float, L: float, k_lim: float,
+                           q_anchor: float, out3: FloatArray) -> tuple[float, float, float]:
     """Exact step of length ``dt`` with a precomputed :func:`joint_step_map`.
 
     Same state, arguments and returns as :func:`joint_propagate` (``Phi``, ``g`` must

@@ -48,6 +48,7 @@ import numpy as np
 from numba import njit
 
 from mtbsim.physics.linalg import bracket
+from mtbsim.physics.typing import FloatArray
 
 N_PSI = 6
 """Samples of the tail frame's angle ``psi`` over one turn."""
@@ -71,7 +72,7 @@ where the lowest point passes from the head to the flagellum are added per geome
 
 
 @njit(cache=True)
-def lowest_offset(st, ct, a, b, r_env, tail_end):
+def lowest_offset(st: float, ct: float, a: float, b: float, r_env: float, tail_end: float) -> float:
     """Depth, m, of the body's lowest point below the head centre at pitch ``asin st``.
 
     The larger of the head's half-height ``sqrt(a^2 st^2 + b^2 ct^2)`` and the depth of
@@ -85,20 +86,22 @@ def lowest_offset(st, ct, a, b, r_env, tail_end):
 
 
 @njit(cache=True)
-def body_clearance(height, st, ct, a, b, r_env, tail_end):
+def body_clearance(height: float, st: float, ct: float, a: float, b: float, r_env: float,
+                   tail_end: float) -> float:
     """Clearance, m, of the body's lowest point above the wall (:func:`lowest_offset`);
     ``height`` is the head centre's height above the wall."""
     return height - lowest_offset(st, ct, a, b, r_env, tail_end)
 
 
 @njit(cache=True)
-def body_clearances(heights, st, ct, a, b, r_env, tail_end, out):
+def body_clearances(heights: FloatArray, st: FloatArray, ct: FloatArray, a: float, b: float,
+                    r_env: float, tail_end: float, out: FloatArray) -> None:
     """:func:`body_clearance` of many poses into ``out`` (arrays of the same length)."""
     for i in range(heights.shape[0]):
         out[i] = body_clearance(heights[i], st[i], ct[i], a, b, r_env, tail_end)
 
 
-def tail_rotation(pitch, psi):
+def tail_rotation(pitch: float, psi: float) -> FloatArray:
     """Tail frame -> heading frame rotation ``Ry(-pitch) Rx(psi)`` (nose up for pitch > 0)."""
     c, s = np.cos(pitch), np.sin(pitch)
     ry = np.array([[c, 0.0, -s], [0.0, 1.0, 0.0], [s, 0.0, c]])
@@ -107,7 +110,7 @@ def tail_rotation(pitch, psi):
     return ry @ rx
 
 
-def pitch_nodes(a, b, r_env, tail_end):
+def pitch_nodes(a: float, b: float, r_env: float, tail_end: float) -> FloatArray:
     """:data:`BASE_PITCHES` with the pitches where the lowest point changes part.
 
     Those are the roots of ``head half-height = flagellum depth`` (a kink of the
@@ -134,7 +137,7 @@ def pitch_nodes(a, b, r_env, tail_end):
     return np.array(sorted(nodes))
 
 
-def scales(b):
+def scales(b: float) -> tuple[FloatArray, FloatArray]:
     """``(S, S_p)``: ``K = S K_hat S`` and ``p = S_p p_hat`` for lengths in units of ``b``
     (m) and unit viscosity; diagonals of length 6."""
     S = np.array([b**0.5] * 3 + [b**1.5] * 3)
@@ -142,7 +145,8 @@ def scales(b):
     return S, S_p
 
 
-def tail_frame_samples(K_lab, p_lab, pitch, psi):
+def tail_frame_samples(K_lab: FloatArray, p_lab: FloatArray, pitch: float,
+                       psi: float) -> tuple[FloatArray, FloatArray]:
     """Lab ``K`` (6, 6) and ``p`` (6) of a node turned to the tail frame."""
     Rt = tail_rotation(pitch, psi)
     T = np.zeros((6, 6))
@@ -151,13 +155,14 @@ def tail_frame_samples(K_lab, p_lab, pitch, psi):
     return T.T @ K_lab @ T, T.T @ p_lab
 
 
-def lower_entries(L):
+def lower_entries(L: FloatArray) -> FloatArray:
     """The lower triangle of ``L`` (..., 6, 6) row-major, (..., 21)."""
     rows, cols = np.tril_indices(6)
     return L[..., rows, cols]
 
 
-def node_entries(samples, pitch, free_K, free_p, b):
+def node_entries(samples: FloatArray, pitch: float, free_K: FloatArray, free_p: FloatArray,
+                 b: float) -> FloatArray:
     """Stored numbers of one node from its tail-frame reference samples.
 
     ``samples`` (N_PSI, 42): ``K_t`` (36, row-major) and ``p_t`` (6) at
@@ -181,7 +186,7 @@ def node_entries(samples, pitch, free_K, free_p, b):
     return out
 
 
-def fourier_coefficients(samples):
+def fourier_coefficients(samples: FloatArray) -> FloatArray:
     """Real DFT of ``samples`` (N_PSI, ...) along axis 0: ``[a0, a1, b1, ..., a_{N/2}]``,
     so that ``f(psi) = sum c_k e_k(psi)`` with ``e = [1, cos psi, sin psi, ...,
     cos(N/2 psi)]`` interpolates the samples."""
@@ -200,7 +205,7 @@ def fourier_coefficients(samples):
     return coeffs
 
 
-def monotone_slopes(x, y, axis=0):
+def monotone_slopes(x: FloatArray, y: FloatArray, axis: int = 0) -> FloatArray:
     """Fritsch-Butland slopes ``dy/dx`` at the nodes ``x`` (n,) of ``y`` along ``axis``:
     the weighted harmonic mean of the neighbouring secants where they agree in sign,
     zero where they do not, the one-sided secant at the ends. The cubic Hermite
@@ -221,7 +226,7 @@ def monotone_slopes(x, y, axis=0):
     return np.moveaxis(m, 0, axis)
 
 
-def parabolic_slopes(x, y, axis=0):
+def parabolic_slopes(x: FloatArray, y: FloatArray, axis: int = 0) -> FloatArray:
     """Slopes ``dy/dx`` at the nodes ``x`` (n,) of ``y`` along ``axis``: the derivative
     of the parabola through each node and its two neighbours (one-sided at the ends),
     second-order accurate on an uneven grid, so the cubic Hermite interpolant is
@@ -240,7 +245,7 @@ def parabolic_slopes(x, y, axis=0):
     return np.moveaxis(m, 0, axis)
 
 
-def hermite_table(log_gaps, pitches, coeffs):
+def hermite_table(log_gaps: FloatArray, pitches: FloatArray, coeffs: FloatArray) -> FloatArray:
     """Values, slopes in ``ln d`` and ``theta`` and cross slopes of ``coeffs``
     (n_gap, n_pitch, N_PSI, N_ENTRIES), stacked on the last axis: (..., 4 N_ENTRIES)."""
     dx = monotone_slopes(log_gaps, coeffs, axis=0)
@@ -276,8 +281,9 @@ def _hermite_weights(t, h, out):
 
 
 @njit(cache=True, error_model="numpy")
-def wall_correction(table, log_gaps, pitches, clearance, height, pitch, cos_psi, sin_psi,
-                    scratch):
+def wall_correction(table: FloatArray, log_gaps: FloatArray, pitches: FloatArray, clearance: float,
+                    height: float, pitch: float, cos_psi: float, sin_psi: float,
+                    scratch: FloatArray) -> None:
     """Interpolated ``[dK_t (21), dp_t (6)]`` (tail frame) into ``scratch[0, :N_ENTRIES]``.
 
     Parameters
@@ -413,8 +419,10 @@ def _project_positive_semidefinite(A):
 
 
 @njit(cache=True, error_model="numpy")
-def calibrated_resistance(table, free, log_gaps, pitches, a, b, r_env, tail_end, R, height,
-                          phase, scratch, K_out, prop_out):
+def calibrated_resistance(table: FloatArray, free: FloatArray, log_gaps: FloatArray,
+                          pitches: FloatArray, a: float, b: float, r_env: float, tail_end: float,
+                          R: FloatArray, height: float, phase: float, scratch: FloatArray,
+                          K_out: FloatArray, prop_out: FloatArray) -> None:
     """Swimmer resistance and propulsion per unit tail rate, unit viscosity, lab frame.
 
     Parameters

@@ -34,10 +34,11 @@ from mtbsim.physics.hydro.wall import (
     translation_normal_factor,
     translation_parallel_factor,
 )
+from mtbsim.physics.typing import FloatArray
 
 
 @njit(cache=True, inline="always")
-def spheroid_half_height(a, b, R):
+def spheroid_half_height(a: float, b: float, R: FloatArray) -> float:
     """Height, m, of a spheroid's centre above its lowest point (semi-axes ``a, b, b``).
 
     The support function ``sqrt(n^T A^2 n)`` along ``n = R^T e_z`` (body frame),
@@ -47,7 +48,8 @@ def spheroid_half_height(a, b, R):
 
 
 @njit(cache=True, error_model="numpy")
-def head_resistance_lab(a, b, r_eq, viscosity, R, height, wall, out):
+def head_resistance_lab(a: float, b: float, r_eq: float, viscosity: float, R: FloatArray,
+                        height: float, wall: bool, out: FloatArray) -> None:
     """6x6 resistance of the head about its centre, lab frame, wall-corrected.
 
     Parameters

@@ -53,6 +53,8 @@ grows like ``n`` ulps: below ``1e-15`` for 40 segments, ``3e-14`` for 2000).
 import numpy as np
 from numba import njit
 
+from mtbsim.physics.typing import FloatArray
+
 GRAY_HANCOCK = 0
 LIGHTHILL = 1
 LIGHTHILL_Q = 0.09
@@ -60,7 +62,8 @@ MIN_HEIGHT_RATIO = 1.1
 
 
 @njit(cache=True)
-def free_space_logs(coeff_model, pitch, helix_radius, filament_radius):
+def free_space_logs(coeff_model: int, pitch: float, helix_radius: float,
+                    filament_radius: float) -> tuple[float, float]:
     """Free-space RFT logarithms ``(Lambda_t, Lambda_n)`` (dimensionless).
 
     ``coeff_model``: ``GRAY_HANCOCK`` (0) or ``LIGHTHILL`` (1), see the module docstring.
@@ -75,7 +78,7 @@ def free_space_logs(coeff_model, pitch, helix_radius, filament_radius):
 
 
 @njit(cache=True)
-def crossover_height(log_free, filament_radius):
+def crossover_height(log_free: float, filament_radius: float) -> float:
     """Height, m, where the wall logarithm ``ln(2h/a)`` equals ``log_free``."""
     return 0.5 * filament_radius * np.exp(log_free)
 
@@ -98,7 +101,8 @@ def _wall_log_t(ratio, scale_sq):
 
 
 @njit(cache=True)
-def wall_logs(height, filament_radius, h_cross, normal_offset):
+def wall_logs(height: float, filament_radius: float, h_cross: float,
+              normal_offset: float) -> tuple[float, float]:
     """Near-wall RFT logarithms ``(Lambda_t, Lambda_n)`` (dimensionless), one log.
 
     ``Lambda_t = ln(2 h_eff / a)``, ``h_eff = h h_c / sqrt(h^2 + h_c^2)``: the smooth
@@ -117,7 +121,8 @@ def wall_logs(height, filament_radius, h_cross, normal_offset):
 
 
 @njit(cache=True)
-def rft_coefficients(height, filament_radius, viscosity, log_t_free, log_n_free, wall):
+def rft_coefficients(height: float, filament_radius: float, viscosity: float, log_t_free: float,
+                     log_n_free: float, wall: bool) -> tuple[float, float]:
     """Tangential and normal resistance per unit length ``(C_t, C_n)``, N s/m^2.
 
     Parameters
@@ -144,7 +149,8 @@ def rft_coefficients(height, filament_radius, viscosity, log_t_free, log_n_free,
 
 
 @njit(cache=True)
-def tail_propulsion_lab(K_tail, R, tail_rate, out):
+def tail_propulsion_lab(K_tail: FloatArray, R: FloatArray, tail_rate: float,
+                        out: FloatArray) -> None:
     """Wrench of the fluid on the tail turning relative to the body, swimmer at rest.
 
     The tail's velocity relative to the body is ``v_rel = omega_t x (p - r_head)``,
@@ -170,9 +176,11 @@ def tail_propulsion_lab(K_tail, R, tail_rate, out):
 
 
 @njit(cache=True, error_model="numpy")
-def tail_resistance_lab(r_head, R, phase, helix_radius, pitch, length, filament_radius,
-                        x_attach, chirality, tail_rate, n_segments, viscosity, wall,
-                        z_wall, coeff_model, K_out, prop_out, points_out):
+def tail_resistance_lab(r_head: FloatArray, R: FloatArray, phase: float, helix_radius: float,
+                        pitch: float, length: float, filament_radius: float, x_attach: float,
+                        chirality: float, tail_rate: float, n_segments: int, viscosity: float,
+                        wall: bool, z_wall: float, coeff_model: int, K_out: FloatArray,
+                        prop_out: FloatArray, points_out: FloatArray) -> None:
     """Tail resistance, propulsive wrench and segment positions in one call (eqs. 2-3).
 
     Parameters
@@ -251,8 +259,9 @@ def tail_resistance_lab(r_head, R, phase, helix_radius, pitch, length, filament_
 
 
 @njit(cache=True, error_model="numpy")
-def tail_midpoints_lab(r_head, R, phase, helix_radius, pitch, length, x_attach, chirality,
-                       n_segments, points_out):
+def tail_midpoints_lab(r_head: FloatArray, R: FloatArray, phase: float, helix_radius: float,
+                       pitch: float, length: float, x_attach: float, chirality: float,
+                       n_segments: int, points_out: FloatArray) -> None:
     """Lab positions (m) of the segment midpoints of :func:`tail_resistance_lab`, alone
     (the contact springs' sample points when the resistance comes from elsewhere).
 

@@ -27,6 +27,8 @@ Below ``e = SERIES_ECCENTRICITY`` the series (``SERIES_TERMS`` terms, truncation
 import numpy as np
 from numba import njit
 
+from mtbsim.physics.typing import FloatArray
+
 SERIES_ECCENTRICITY = 0.1
 SERIES_TERMS = 10
 
@@ -58,7 +60,8 @@ def _normalised_denominators(e2, one_minus_e2):
 
 
 @njit(cache=True, inline="always")
-def chwang_wu_coefficients(a, b, viscosity):
+def chwang_wu_coefficients(a: float, b: float,
+                           viscosity: float) -> tuple[float, float, float, float]:
     """Principal resistances of a prolate spheroid about its centre (Chwang & Wu 1975).
 
     Parameters
@@ -85,7 +88,7 @@ def chwang_wu_coefficients(a, b, viscosity):
 
 
 @njit(cache=True)
-def spheroid_resistance_into(a, b, viscosity, out):
+def spheroid_resistance_into(a: float, b: float, viscosity: float, out: FloatArray) -> None:
     """Body-frame 6x6 resistance of a prolate spheroid about its centre, no allocation.
 
     ``[F; T] = K [U; Omega]`` with ``F, T`` the force and torque the body exerts on the
@@ -114,7 +117,7 @@ def spheroid_resistance_into(a, b, viscosity, out):
 
 
 @njit(cache=True)
-def spheroid_resistance(a, b, viscosity):
+def spheroid_resistance(a: float, b: float, viscosity: float) -> FloatArray:
     """Allocating wrapper of :func:`spheroid_resistance_into`; returns the (6, 6) ``K``."""
     out = np.empty((6, 6))
     spheroid_resistance_into(a, b, viscosity, out)

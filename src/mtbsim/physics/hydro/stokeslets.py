@@ -54,6 +54,8 @@ exerts on the fluid, about a given reference point, lab frame; SI units.
 import numpy as np
 from numba import njit
 
+from mtbsim.physics.typing import FloatArray
+
 EPS_SURFACE = 1.0
 """Regularization of a surface point over its spacing, ``eps / sqrt(area)``. With
 ``eps`` about the spacing the point sum is an accurate quadrature of the smoothed layer,
@@ -83,7 +85,7 @@ _GL4_W = np.array([0.3478548451374538, 0.6521451548625461,
 
 
 @njit(cache=True)
-def line_epsilon(filament_radius):
+def line_epsilon(filament_radius: float) -> float:
     """Regularization ``eps = sqrt(e) a_f``, m, of a centreline of blobs.
 
     The line integral of ``S_ij`` along a straight line of half-length ``l >> eps``,
@@ -110,7 +112,8 @@ def _stokeslet_add(rx, ry, rz, eps, scale, out):
 
 
 @njit(cache=True)
-def image_tensor(x, X, eps, z_wall, scale, out):
+def image_tensor(x: FloatArray, X: FloatArray, eps: float, z_wall: float, scale: float,
+                 out: FloatArray) -> None:
     """``out += scale * (8 pi mu)`` times the wall images' velocity per unit force.
 
     Everything of the Ainley et al. (2008) system except the primary Stokeslet
@@ -151,7 +154,8 @@ def image_tensor(x, X, eps, z_wall, scale, out):
 
 
 @njit(cache=True)
-def blakelet(x, X, eps, z_wall, wall, out):
+def blakelet(x: FloatArray, X: FloatArray, eps: float, z_wall: float, wall: bool,
+             out: FloatArray) -> None:
     """Velocity per unit force, ``8 pi mu u = out f``, of a regularized point force.
 
     ``wall`` False: the free-space regularized Stokeslet; True: with the wall images.
@@ -166,7 +170,8 @@ def blakelet(x, X, eps, z_wall, wall, out):
 
 
 @njit(cache=True)
-def segment_stokeslet(x, P0, P1, eps, out):
+def segment_stokeslet(x: FloatArray, P0: FloatArray, P1: FloatArray, eps: float,
+                      out: FloatArray) -> None:
     """``out += int_0^l S(x - P(s)) ds`` over the straight segment ``P0 -> P1``, exact.
 
     With ``t`` the unit tangent, ``d = x - P0``, ``c = d.t``, ``d_p = d - c t``,
@@ -209,7 +214,8 @@ def segment_stokeslet(x, P0, P1, eps, out):
 
 
 @njit(cache=True)
-def segment_blakelet(x, P0, P1, eps, z_wall, wall, out):
+def segment_blakelet(x: FloatArray, P0: FloatArray, P1: FloatArray, eps: float, z_wall: float,
+                     wall: bool, out: FloatArray) -> None:
     """``8 pi mu u = out f``: velocity at ``x`` of the force density ``f`` (N/m) on
     the segment ``P0 -> P1`` (free part exact, image part by 4-point Gauss-Legendre).
     ``out`` (3, 3) overwritten."""
@@ -227,8 +233,11 @@ def segment_blakelet(x, P0, P1, eps, z_wall, wall, out):
             image_tensor(x, X, eps, z_wall, 0.5 * length * _GL4_W[g], out)
 
 
-def spheroid_surface(a, b, n_rings, R=None, centre=None, z_wall=0.0, wall=False,
-                     grading=WALL_GRADING, min_wall_spacing=MIN_WALL_SPACING):
+def spheroid_surface(
+    a: float, b: float, n_rings: int, R: FloatArray | None = None, centre: FloatArray | None = None,
+    z_wall: float = 0.0, wall: bool = False, grading: float = WALL_GRADING,
+    min_wall_spacing: float = MIN_WALL_SPACING,
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
     """Lab-frame surface points of a prolate spheroid and their regularizations.
 
     Rings about the body axis, placed along the meridian of the generating ellipse
@@ -313,7 +322,8 @@ def spheroid_surface(a, b, n_rings, R=None, centre=None, z_wall=0.0, wall=False,
 
 
 @njit(cache=True)
-def helix_nodes(phase, helix_radius, pitch, length, x_attach, chirality, n_segments, out):
+def helix_nodes(phase: float, helix_radius: float, pitch: float, length: float, x_attach: float,
+                chirality: float, n_segments: int, out: FloatArray) -> None:
     """Body-frame nodes of the segmented flagellum centreline, ``n_segments + 1``.
 
     The curve of :mod:`.rft`: ``(-x_attach - s, R_h cos(chi k s + phi),
@@ -332,7 +342,8 @@ def helix_nodes(phase, helix_radius, pitch, length, x_attach, chirality, n_segme
 
 
 @njit(cache=True)
-def smoothing_correction(eps, n, area, viscosity, A, m):
+def smoothing_correction(eps: float, n: FloatArray, area: float, viscosity: float, A: FloatArray,
+                         m: int) -> None:
     """Add the leading smoothing error of the regularized single layer to block ``m``.
 
     Over a plane, ``int (S_eps - S_0) dA = -2 pi eps (I - n n)`` exactly (the isotropic
@@ -350,7 +361,9 @@ def smoothing_correction(eps, n, area, viscosity, A, m):
 
 
 @njit(cache=True)
-def assemble(points, eps_point, normals, areas, nodes, eps_line, z_wall, wall, viscosity, A):
+def assemble(points: FloatArray, eps_point: FloatArray, normals: FloatArray, areas: FloatArray,
+             nodes: FloatArray, eps_line: FloatArray, z_wall: float, wall: bool, viscosity: float,
+             A: FloatArray) -> None:
     """Collocation matrix ``A`` (3n, 3n): velocities at the collocation sites per unit
     unknown, for ``n = n_points + n_segments`` unknowns (point forces, N, then segment
     force densities, N/m).
@@ -406,7 +419,7 @@ def assemble(points, eps_point, normals, areas, nodes, eps_line, z_wall, wall, v
 
 
 @njit(cache=True)
-def collocation_sites(points, nodes, out):
+def collocation_sites(points: FloatArray, nodes: FloatArray, out: FloatArray) -> FloatArray:
     """Point positions, then segment midpoints, into ``out`` (n, 3), m; returns also the
     weight of each unknown in the total force (1 for a point, the length for a segment)."""
     n_p = points.shape[0]
@@ -423,7 +436,7 @@ def collocation_sites(points, nodes, out):
 
 
 @njit(cache=True)
-def rigid_rhs(sites, ref, rhs):
+def rigid_rhs(sites: FloatArray, ref: FloatArray, rhs: FloatArray) -> None:
     """The six rigid motions about ``ref`` at the sites: column ``c`` of ``rhs`` (3n, >=6)
     is the velocity of unit ``[U; Omega]`` mode ``c`` (m/s per m/s or per rad/s)."""
     n = sites.shape[0]
@@ -444,7 +457,8 @@ def rigid_rhs(sites, ref, rhs):
 
 
 @njit(cache=True)
-def wrenches(sites, weights, ref, forces, first, last, out):
+def wrenches(sites: FloatArray, weights: FloatArray, ref: FloatArray, forces: FloatArray,
+             first: int, last: int, out: FloatArray) -> None:
     """Total ``[F; T]`` about ``ref`` of the unknowns ``first..last-1`` for every column of
     ``forces`` (3n, c); ``out`` (6, c) overwritten (N, N m per unit column)."""
     n_c = forces.shape[1]
@@ -466,8 +480,9 @@ def wrenches(sites, weights, ref, forces, first, last, out):
             out[5, c] += dx * fy - dy * fx
 
 
-def rigid_resistance(points, eps_point, normals, areas, nodes, eps_line, ref, z_wall, wall,
-                     viscosity):
+def rigid_resistance(points: FloatArray, eps_point: FloatArray, normals: FloatArray,
+                     areas: FloatArray, nodes: FloatArray, eps_line: FloatArray, ref: FloatArray,
+                     z_wall: float, wall: bool, viscosity: float) -> FloatArray:
     """6x6 resistance about ``ref`` of one rigid body made of the points and the line.
 
     Returns ``K`` (6, 6): ``[F; T] = K [U; Omega]``, lab frame (N s/m, N s, N m s).
@@ -486,13 +501,16 @@ def rigid_resistance(points, eps_point, normals, areas, nodes, eps_line, ref, z_
     return K
 
 
-def segments_for(length, pitch, segments_per_turn):
+def segments_for(length: float, pitch: float, segments_per_turn: int) -> int:
     """Number of flagellum segments: ``segments_per_turn`` per helical turn (at least 4)."""
     return max(4, int(np.ceil(segments_per_turn * length / pitch)))
 
 
-def swimmer_problem(a, b, helix_radius, pitch, length, filament_radius, chirality, R,
-                    centre, phase, z_wall, wall, viscosity, n_rings, segments_per_turn):
+def swimmer_problem(
+    a: float, b: float, helix_radius: float, pitch: float, length: float, filament_radius: float,
+    chirality: float, R: FloatArray, centre: FloatArray, phase: float, z_wall: float, wall: bool,
+    viscosity: float, n_rings: int, segments_per_turn: int,
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
     """Head and flagellum as one rigid-body problem, the head-tail interaction included.
 
     Parameters
@@ -567,8 +585,10 @@ RESOLUTION_STEP = 2
 """The second resolution of the extrapolation is ``n + RESOLUTION_STEP``."""
 
 
-def extrapolated_problem(a, b, helix_radius, pitch, length, filament_radius, chirality, R,
-                         centre, phase, z_wall, wall, viscosity, resolution):
+def extrapolated_problem(a: float, b: float, helix_radius: float, pitch: float, length: float,
+                         filament_radius: float, chirality: float, R: FloatArray,
+                         centre: FloatArray, phase: float, z_wall: float, wall: bool,
+                         viscosity: float, resolution: int) -> tuple[FloatArray, FloatArray]:
     """``(K, prop)`` of :func:`swimmer_problem` extrapolated in the resolution.
 
     Richardson extrapolation from ``n`` and ``n2 = n + RESOLUTION_STEP`` with the

@@ -50,6 +50,8 @@ status checks and numba can drop its reference counting.
 import numpy as np
 from numba import njit
 
+from mtbsim.physics.typing import FloatArray
+
 MIN_GAP_RATIO = 1e-3
 NORMAL_BLEND = (0.02, 0.05)
 PARALLEL_TRANSLATION_BLEND = (0.01, 1.5)
@@ -74,7 +76,7 @@ def _bispherical(gap_ratio):
 
 
 @njit(cache=True, inline="always")
-def brenner_series(gap_ratio):
+def brenner_series(gap_ratio: float) -> float:
     """Brenner's (1961) exact normal-translation factor, eq. (2.19), for ``d = gap_ratio``.
 
     The summand is rewritten with ``E = q^(2n+1)``, ``q = exp(-alpha)``, dividing
@@ -107,7 +109,7 @@ def brenner_series(gap_ratio):
 
 
 @njit(cache=True, inline="always")
-def translation_normal_factor(gap_ratio):
+def translation_normal_factor(gap_ratio: float) -> float:
     """Resistance factor for translation normal to the wall, ``F = 6 pi mu r U f_perp``.
 
     Brenner (1961) series blended into the Cox & Brenner (1967) lubrication asymptote
@@ -140,7 +142,7 @@ def _log_blend(d, lo, hi, far, slope, const):
 
 
 @njit(cache=True, inline="always")
-def translation_parallel_factor(gap_ratio):
+def translation_parallel_factor(gap_ratio: float) -> float:
     """Resistance factor for translation parallel to the wall (Faxén far, GCB near)."""
     d = max(gap_ratio, MIN_GAP_RATIO)
     lo, hi = PARALLEL_TRANSLATION_BLEND
@@ -151,7 +153,7 @@ def translation_parallel_factor(gap_ratio):
 
 
 @njit(cache=True, inline="always")
-def rotation_parallel_factor(gap_ratio):
+def rotation_parallel_factor(gap_ratio: float) -> float:
     """Resistance factor for rotation about an axis parallel to the wall (reflections / GCB)."""
     d = max(gap_ratio, MIN_GAP_RATIO)
     lo, hi = PARALLEL_ROTATION_BLEND
@@ -162,7 +164,7 @@ def rotation_parallel_factor(gap_ratio):
 
 
 @njit(cache=True, inline="always")
-def rotation_normal_factor(gap_ratio):
+def rotation_normal_factor(gap_ratio: float) -> float:
     """Resistance factor for rotation about the wall normal (Jeffery 1915 exact series).
 
     ``sinh(alpha)/sinh(n alpha) = q^(n-1) (1 - q^2) / (1 - q^(2n))``; the tail after
@@ -195,7 +197,7 @@ def rotation_normal_factor(gap_ratio):
 
 
 @njit(cache=True)
-def sphere_wall_factors(radius, height, out):
+def sphere_wall_factors(radius: float, height: float, out: FloatArray) -> None:
     """All four wall factors of a sphere, no allocation.
 
     Parameters
