@@ -26,6 +26,7 @@ import numpy as np
 from numba import njit
 
 from mtbsim.control.pid import PID_STATE_SIZE, pid_step
+from mtbsim.physics.typing import FloatArray
 
 GAIN_NAMES = (
     "K_p31",
@@ -86,7 +87,7 @@ CURRENT_REFERENCE = 2 * PID_STATE_SIZE + 1
 
 
 @njit(cache=True)
-def cascade_init():
+def cascade_init() -> FloatArray:
     """New cascade state: both PI stages fresh, references zero.
 
     Returns
@@ -97,7 +98,8 @@ def cascade_init():
 
 
 @njit(cache=True)
-def cascade_step(state, e_theta, thetadot_arm, I_motor, dt, gains):
+def cascade_step(state: FloatArray, e_theta: float, thetadot_arm: float, I_motor: float, dt: float,
+                 gains: FloatArray) -> float:
     """One sample of the yaw cascade, eqs. (14)-(16); returns the PWM command τ_z33.
 
     Parameters

@@ -29,7 +29,7 @@ class CommandError(ValueError):
     """A command of the wrong shape or with a non-finite value."""
 
 
-def command_shape_error(command) -> str | None:
+def command_shape_error(command: object) -> str | None:
     """Why ``command`` is not a finite 3-vector, or None when it is."""
     arr = np.asarray(command, dtype=float) if _numeric(command) else None
     if arr is None or arr.shape != (3,):

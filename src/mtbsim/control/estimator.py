@@ -78,7 +78,7 @@ class CameraState(NamedTuple):
     dev: np.ndarray
 
 
-def camera_init(camera: Camera, x, y, yaw, sigma_v0: float) -> CameraState:
+def camera_init(camera: Camera, x: float, y: float, yaw: float, sigma_v0: float) -> CameraState:
     """State at t = 0: the estimate starts at the known initial pose ``(x, y, yaw)``,
     with the velocity unknown (standard deviation ``sigma_v0``, m/s)."""
     q = int(np.ceil((camera.latency + camera.exposure) / camera.frame_period)) + 3
@@ -158,7 +158,8 @@ def _kalman_update(C, S, n_m, zx, zy, zth, n_now):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def camera_step(C, S, n, x, y, yaw, magnet_yaw):
+def camera_step(C: Camera, S: CameraState, n: int, x: float, y: float, yaw: float,
+                magnet_yaw: float) -> None:
     """One sample ``n``: expose, deliver arrived frames, update the estimate.
 
     ``x, y, yaw`` is the true pose at the sample (m, rad, yaw unwrapped),

@@ -17,6 +17,7 @@ import numpy as np
 from numba import njit
 
 from mtbsim.physics.linalg import bracket, wrap_angle
+from mtbsim.physics.typing import FloatArray
 
 G_SEGMENT = 0
 G_PROGRESS = 1
@@ -25,7 +26,7 @@ G_CROSS = 3
 
 
 @njit(cache=True, error_model="numpy")
-def path_point(points, arc, s, out):
+def path_point(points: FloatArray, arc: FloatArray, s: float, out: FloatArray) -> None:
     """Point of the polyline at arc length ``s`` (clamped to the ends), into ``out``."""
     n = points.shape[0]
     if s <= 0.0:
@@ -42,7 +43,8 @@ def path_point(points, arc, s, out):
 
 
 @njit(cache=True, error_model="numpy")
-def path_project(points, arc, x, y, state, window):
+def path_project(points: FloatArray, arc: FloatArray, x: float, y: float, state: FloatArray,
+                 window: float) -> float:
     """Project ``(x, y)`` on the polyline from the current segment forward.
 
     Segments whose start lies within ``window`` (m of arc) past the current
@@ -75,7 +77,8 @@ def path_project(points, arc, x, y, state, window):
 
 
 @njit(cache=True, error_model="numpy")
-def los_heading(points, arc, x, y, yaw, look_ahead, arrival, state, tmp):
+def los_heading(points: FloatArray, arc: FloatArray, x: float, y: float, yaw: float,
+                look_ahead: float, arrival: float, state: FloatArray, tmp: FloatArray) -> float:
     """Heading reference (rad, unwrapped near ``yaw``) of line-of-sight guidance.
 
     Parameters
@@ -111,6 +114,6 @@ def los_heading(points, arc, x, y, yaw, look_ahead, arrival, state, tmp):
 
 
 @njit(cache=True, error_model="numpy")
-def target_heading(tx, ty, x, y, yaw):
+def target_heading(tx: float, ty: float, x: float, y: float, yaw: float) -> float:
     """Heading reference (rad, unwrapped near ``yaw``) pointing at the target."""
     return yaw + wrap_angle(np.arctan2(ty - y, tx - x) - yaw)

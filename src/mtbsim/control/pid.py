@@ -28,6 +28,8 @@ State layout (float64 array of length ``PID_STATE_SIZE`` owned by the caller):
 import numpy as np
 from numba import njit
 
+from mtbsim.physics.typing import FloatArray
+
 PID_STATE_SIZE = 4
 """Length of a PID state array."""
 
@@ -38,7 +40,7 @@ _DERIVATIVE = 3
 
 
 @njit(cache=True)
-def pid_init():
+def pid_init() -> FloatArray:
     """New PID state: zero integral, no previous sample.
 
     Returns
@@ -50,7 +52,7 @@ def pid_init():
 
 
 @njit(cache=True)
-def adaptive_integral_gain(e, K_ia):
+def adaptive_integral_gain(e: float, K_ia: float) -> float:
     """Adaptive integral gain ``K_i(e) = 1 / (sqrt(K_ia |e|) + 1)`` (eqs. 13 and 16).
 
     Parameters
@@ -69,7 +71,8 @@ def adaptive_integral_gain(e, K_ia):
 
 
 @njit(cache=True)
-def pid_step(state, e, dt, K_p, K_ia, K_d, T_f=0.0):
+def pid_step(state: FloatArray, e: float, dt: float, K_p: float, K_ia: float, K_d: float,
+             T_f: float = 0.0) -> float:
     """Advance the PID of eq. (13) by one sample and return its output.
 
     Parameters

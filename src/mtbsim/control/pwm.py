@@ -36,6 +36,8 @@ levels are then in {−1, 0, +1} and the voltage is ``level × V_supply``.
 import numpy as np
 from numba import njit
 
+from mtbsim.physics.typing import FloatArray
+
 TAU_MAX = 100.0
 """Control output at which the duty saturates (paper, after eq. 17)."""
 
@@ -56,7 +58,7 @@ PHASE_TOL = 1e-6
 
 
 @njit(cache=True)
-def pwm_carrier(t, f_pwm):
+def pwm_carrier(t: float, f_pwm: float) -> float:
     """Carrier phase ``ψ = t f − floor(t f)`` of eq. (17), in [0, 1).
 
     Parameters
@@ -71,19 +73,19 @@ def pwm_carrier(t, f_pwm):
 
 
 @njit(cache=True)
-def pwm_duty(tau, tau_max):
+def pwm_duty(tau: float, tau_max: float) -> float:
     """Duty ``χ = min(|τ| / τ_max, 1)`` of eq. (17), in [0, 1]."""
     return min(abs(tau) / tau_max, 1.0)
 
 
 @njit(cache=True)
-def pwm_signed_duty(tau, tau_max):
+def pwm_signed_duty(tau: float, tau_max: float) -> float:
     """Signed duty ``sgn(τ) χ`` in [−1, 1]: the direction and the duty of eq. (17)."""
     return np.sign(tau) * pwm_duty(tau, tau_max)
 
 
 @njit(cache=True)
-def pwm_level(t, tau, tau_max, f_pwm):
+def pwm_level(t: float, tau: float, tau_max: float, f_pwm: float) -> int:
     """Pointwise PWM level of eq. (17): ``sgn(τ)`` while ``ψ(t) < χ``, else 0.
 
     Parameters
@@ -116,7 +118,7 @@ def _on_measure(p, L, c):
 
 
 @njit(cache=True)
-def pwm_on_time(t0, h, chi, f_pwm):
+def pwm_on_time(t0: float, h: float, chi: float, f_pwm: float) -> float:
     """Exact on-time of the eq. (17) comparison over ``[t0, t0 + h)`` at a held duty.
 
     Parameters
@@ -144,7 +146,7 @@ def pwm_on_time(t0, h, chi, f_pwm):
 
 
 @njit(cache=True)
-def pwm_max_segments(h, f_pwm):
+def pwm_max_segments(h: float, f_pwm: float) -> int:
     """Rows an ``out`` array needs for :func:`pwm_segments` (either mode) over ``h``.
 
     An interval of ``L = h f`` periods holds at most ``ceil(L)`` on-edges and as many
@@ -201,7 +203,7 @@ def _append_segments(p, L, d, f_pwm, out, n):
 
 
 @njit(cache=True)
-def pwm_segments(t0, h, d, f_pwm, out):
+def pwm_segments(t0: float, h: float, d: float, f_pwm: float, out: FloatArray) -> int:
     """Piecewise-constant PWM level over ``[t0, t0 + h)`` at a held duty (continuous mode).
 
     Parameters
@@ -228,7 +230,7 @@ def pwm_segments(t0, h, d, f_pwm, out):
 
 
 @njit(cache=True)
-def pwm_next_period_start(t, f_pwm):
+def pwm_next_period_start(t: float, f_pwm: float) -> float:
     """Start of the first carrier period at or after ``t``, s.
 
     A time within ``PHASE_TOL`` periods after a period start counts as that start.
@@ -251,7 +253,8 @@ def _latched_split(t0, h, f_pwm):
 
 
 @njit(cache=True)
-def pwm_segments_latched(t0, h, d_active, d_cmd, f_pwm, out):
+def pwm_segments_latched(t0: float, h: float, d_active: float, d_cmd: float, f_pwm: float,
+                         out: FloatArray) -> int:
     """Piecewise-constant PWM level over ``[t0, t0 + h)`` for a latched drive.
 
     Up to the next period start the level follows the duty latched earlier
@@ -281,7 +284,7 @@ def pwm_segments_latched(t0, h, d_active, d_cmd, f_pwm, out):
 
 
 @njit(cache=True)
-def latched_duty(t0, h, d_active, d_cmd, f_pwm):
+def latched_duty(t0: float, h: float, d_active: float, d_cmd: float, f_pwm: float) -> float:
     """Latched duty in force at the end of ``[t0, t0 + h)``: ``d_cmd`` once a period
     has started in the interval, else ``d_active`` (the caller's state update).
     """

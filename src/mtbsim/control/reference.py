@@ -22,8 +22,10 @@ from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
+from numpy.typing import ArrayLike
 
 from mtbsim.physics.linalg import bracket
+from mtbsim.physics.typing import FloatArray
 
 REF_SINE = 0
 REF_STEP = 1
@@ -48,7 +50,7 @@ def _table_eval(params, t):
 
 
 @njit(cache=True)
-def reference_eval(kind, params, t):
+def reference_eval(kind: int, params: FloatArray, t: float) -> float:
     """Heading reference θ_ref(t), rad.
 
     Parameters
@@ -73,7 +75,7 @@ def reference_eval(kind, params, t):
 
 
 @njit(cache=True)
-def reference_eval_array(kind, params, t, out):
+def reference_eval_array(kind: int, params: FloatArray, t: FloatArray, out: FloatArray) -> None:
     """θ_ref at each time of ``t`` (s) into ``out`` (rad), same shape (1-D)."""
     for i in range(t.shape[0]):
         out[i] = reference_eval(kind, params, t[i])
@@ -109,24 +111,26 @@ def _require_finite(**values):
             raise ValueError(f"reference parameter {name} must be finite, got {value!r}")
 
 
-def sine_reference(amplitude, frequency, phase=0.0, offset=0.0):
+def sine_reference(amplitude: float, frequency: float, phase: float = 0.0,
+                   offset: float = 0.0) -> Reference:
     """``θ_ref = offset + amplitude sin(2π frequency t + phase)`` (rad, Hz, rad, rad)."""
     _require_finite(amplitude=amplitude, frequency=frequency, phase=phase, offset=offset)
     return Reference(REF_SINE, np.array([amplitude, frequency, phase, offset], dtype=float))
 
 
-def paper_reference():
+def paper_reference() -> Reference:
     """The paper's heading reference ``(π/36) sin(0.5 π t)`` (Section III)."""
     return sine_reference(np.pi / 36.0, 0.25)
 
 
-def step_reference(t_step, value, initial=0.0):
+def step_reference(t_step: float, value: float, initial: float = 0.0) -> Reference:
     """``initial`` before ``t_step`` (s), ``value`` from then on (rad)."""
     _require_finite(t_step=t_step, value=value, initial=initial)
     return Reference(REF_STEP, np.array([t_step, value, initial], dtype=float))
 
 
-def ramp_reference(t_start, rate, initial=0.0, final=None):
+def ramp_reference(t_start: float, rate: float, initial: float = 0.0,
+                   final: float | None = None) -> Reference:
     """Ramp of ``rate`` (rad/s) from ``initial`` (rad) at ``t_start`` (s).
 
     ``final`` (rad) is the angle at which the ramp stops and holds; ``None`` for an
@@ -144,7 +148,7 @@ def ramp_reference(t_start, rate, initial=0.0, final=None):
     return Reference(REF_RAMP, np.array([t_start, rate, initial, final], dtype=float))
 
 
-def table_reference(times, angles):
+def table_reference(times: ArrayLike, angles: ArrayLike) -> Reference:
     """Piecewise-linear reference through ``(times[i], angles[i])`` (s, rad).
 
     Raises
