@@ -39,6 +39,7 @@ through :mod:`logging` (logger ``mtbsim``) says so.
 """
 
 import logging
+from pathlib import Path
 
 from mtbsim.app.extras import require
 
@@ -47,6 +48,7 @@ require("gym", "mtbsim.gym")
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
+from numpy.typing import ArrayLike, NDArray
 
 from mtbsim.app.config import load_scenario
 from mtbsim.control.guidance import G_CROSS
@@ -84,7 +86,7 @@ class SteerEnv(gym.Env):
     default_overrides = {"noise.thermal": True}  # noqa: RUF012
     """Steer-v0 on paper-i with thermal noise, so that seeds differ."""
 
-    def __init__(self, scenario="paper-i", overrides: dict | None = None,
+    def __init__(self, scenario: str | Path = "paper-i", overrides: dict | None = None,
                  render_mode: str | None = None, yaw_spread: float = np.pi / 6):
         if render_mode is not None:
             raise ValueError(f"render_mode {render_mode!r}: this environment draws "
@@ -126,7 +128,8 @@ class SteerEnv(gym.Env):
         space = self.observation_space
         return np.clip(vec.astype(np.float32), space.low, space.high)
 
-    def reset(self, *, seed=None, options=None):
+    def reset(self, *, seed: int | None = None,
+              options: dict | None = None) -> tuple[NDArray[np.float32], dict]:
         super().reset(seed=seed)
         initial = self.scenario.initial
         yaw = initial.yaw + self.np_random.uniform(-self.yaw_spread, self.yaw_spread)
@@ -135,7 +138,7 @@ class SteerEnv(gym.Env):
         self._obs = self.plant.reset(seed=int(self.np_random.integers(2**31 - 1)))
         return self._vector(self._obs), {"time": self._obs["time"]}
 
-    def step(self, action):
+    def step(self, action: ArrayLike) -> tuple[NDArray[np.float32], float, bool, bool, dict]:
         action = np.asarray(action, dtype=float).reshape(-1)
         if action.shape != (1,) or not np.isfinite(action[0]):
             raise ValueError(f"action must be one finite number, got {action!r}")
@@ -175,7 +178,7 @@ class PathFollowEnv(SteerEnv):
 
     default_overrides = {}  # noqa: RUF012  (path-square has its noise)
 
-    def __init__(self, scenario="path-square", overrides: dict | None = None,
+    def __init__(self, scenario: str | Path = "path-square", overrides: dict | None = None,
                  render_mode: str | None = None, yaw_spread: float = np.pi / 6):
         super().__init__(scenario, overrides, render_mode, yaw_spread)
         from mtbsim.model.guidance_params import PathReference

@@ -3,9 +3,11 @@
 from typing import NamedTuple
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from mtbsim.control.commands import COMMAND_LEVELS, CTRL_PAPER
 from mtbsim.control.pwm import PWM_CONTINUOUS, PWM_LATCHED
+from mtbsim.control.reference import Reference as ReferenceProfile
 from mtbsim.control.reference import (
     ramp_reference,
     sine_reference,
@@ -85,7 +87,7 @@ class ArmConsts(NamedTuple):
     ctrl_kind: int
 
 
-def reference_of(ref: Reference):
+def reference_of(ref: Reference) -> ReferenceProfile:
     """The compiled reference profile of a reference record (one class per kind)."""
     if isinstance(ref, SineReference):
         return sine_reference(ref.amplitude, ref.frequency, ref.phase, ref.offset)
@@ -96,7 +98,7 @@ def reference_of(ref: Reference):
     return table_reference(np.array(ref.times), np.array(ref.angles))
 
 
-def make_arm_consts(arm: Arm, control: Control, origin) -> ArmConsts:
+def make_arm_consts(arm: Arm, control: Control, origin: ArrayLike) -> ArmConsts:
     """Pack the arm and control records; ``origin`` is the lab position of the DH base.
 
     The base is placed so that at ``q = 0`` the frame-2 origin is at ``origin`` and

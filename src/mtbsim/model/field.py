@@ -9,8 +9,9 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from mtbsim.model.field_params import FixedMagnet, RotatingField, UniformField
+from mtbsim.model.field_params import FieldSource, FixedMagnet, RotatingField, UniformField
 from mtbsim.physics.magnet import magnet_field_in_lab
+from mtbsim.physics.typing import FloatArray
 
 NONE, UNIFORM, ROTATING, MAGNET = 0, 1, 2, 3
 
@@ -35,7 +36,7 @@ def yaw_matrix(yaw: float) -> np.ndarray:
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
-def make_field_spec(field) -> FieldSpec:
+def make_field_spec(field: FieldSource) -> FieldSpec:
     """Pack a field record into a :class:`FieldSpec`."""
     empty1, empty3 = np.zeros(1), np.zeros((1, 3))
     spec = dict(kind=NONE, times=empty1, vectors=empty3, rotation=np.zeros(3),
@@ -57,7 +58,7 @@ def make_field_spec(field) -> FieldSpec:
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def field_at(t, p, spec, B, G):
+def field_at(t: float, p: FloatArray, spec: FieldSpec, B: FloatArray, G: FloatArray) -> None:
     """Field ``B`` (T) and gradient ``G`` (T/m, ``G[i,j] = dB_i/dx_j``) at lab point ``p``.
 
     Uniform and rotating fields have zero gradient; a fixed magnet uses the exact

@@ -12,6 +12,7 @@ import numpy as np
 from pydantic import model_validator
 
 from mtbsim.model.records import Quantity, Record
+from mtbsim.physics.typing import FloatArray
 
 Point2 = tuple[Quantity("length"), Quantity("length")]
 
@@ -62,7 +63,7 @@ class TargetReference(Record):
     of the region the cell stays in is reported). Estimate."""
 
 
-def path_polyline(ref: PathReference, samples_per_lap: int = 400):
+def path_polyline(ref: PathReference, samples_per_lap: int = 400) -> tuple[FloatArray, FloatArray]:
     """The path as a polyline: points (n, 2) and cumulative arc length (n,), m."""
     c = np.array(ref.centre, float)
     if ref.shape == "polyline":

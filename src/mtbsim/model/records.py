@@ -8,7 +8,7 @@ infinities and booleans are refused with a message naming the key, and range
 constraints (``gt``, ``ge``, ``lt``, ``le``) are declared beside the field.
 """
 
-from typing import Annotated
+from typing import Annotated, Any
 
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field
 
@@ -27,7 +27,7 @@ def _finite(x: float) -> float:
     return x
 
 
-def Quantity(dimension: str, **constraints):
+def Quantity(dimension: str, **constraints: float) -> Any:
     """Annotated finite float in SI for ``dimension`` with pydantic constraints
     (``gt``, ``ge``, ``lt``, ``le``)."""
     return Annotated[
@@ -37,7 +37,7 @@ def Quantity(dimension: str, **constraints):
     ]
 
 
-def Number(**constraints):
+def Number(**constraints: float) -> Any:
     """Annotated finite dimensionless float with pydantic constraints."""
     return Quantity("dimensionless", **constraints)
 
@@ -50,7 +50,7 @@ NonNegative = Number(ge=0)
 """A finite dimensionless float >= 0."""
 
 
-def Vector3(dimension: str, **constraints):
+def Vector3(dimension: str, **constraints: float) -> Any:
     """Annotated 3-tuple of finite SI floats for ``dimension``, each with
     ``constraints``."""
     q = Quantity(dimension, **constraints)

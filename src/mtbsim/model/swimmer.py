@@ -5,7 +5,9 @@ wall) into a flat tuple numba can take; ``swimmer_velocity`` is the one compiled
 evaluation of the rigid-body velocity used by every integrator.
 """
 
-from typing import NamedTuple
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 from numba import njit
@@ -23,6 +25,10 @@ from mtbsim.physics.hydro.calibrated import N_ENTRIES, N_PSI, N_QUANT, calibrate
 from mtbsim.physics.hydro.rft import tail_midpoints_lab
 from mtbsim.physics.linalg import quat_to_matrix, solve_spd
 from mtbsim.physics.magnet import magnetic_wrench
+from mtbsim.physics.typing import FloatArray
+
+if TYPE_CHECKING:
+    from mtbsim.model.swimmer_params import Fluid, Swimmer, Wall
 
 RFT_MODELS = {"gray-hancock": 0, "lighthill": 1}
 HYDRO_RFT = 0
@@ -82,7 +88,10 @@ class Workspace(NamedTuple):
     hydro: np.ndarray
 
 
-def make_consts(swimmer, fluid, wall, table=None) -> SwimmerConsts:
+def make_consts(
+    swimmer: Swimmer, fluid: Fluid, wall: Wall,
+    table: tuple[FloatArray, FloatArray, FloatArray, FloatArray] | None = None,
+) -> SwimmerConsts:
     """Pack validated records into :class:`SwimmerConsts`.
 
     ``table``: ``(table, free, log_gaps, pitches)`` of the calibrated hydrodynamic
@@ -141,7 +150,8 @@ def make_workspace(P: SwimmerConsts) -> Workspace:
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def swimmer_resistance(r, q, phase, P, W):
+def swimmer_resistance(r: FloatArray, q: FloatArray, phase: float, P: SwimmerConsts,
+                       W: Workspace) -> None:
     """Resistance of the whole cell (head + tail, wall included) into ``W.K``.
 
     ``W.K`` (6, 6) maps ``[U; Omega]`` (lab, about the head centre) to the wrench the
@@ -180,7 +190,8 @@ def swimmer_resistance(r, q, phase, P, W):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def swimmer_velocity(r, q, phase, B, G, P, W, h_implicit, v):
+def swimmer_velocity(r: FloatArray, q: FloatArray, phase: float, B: FloatArray, G: FloatArray,
+                     P: SwimmerConsts, W: Workspace, h_implicit: float, v: FloatArray) -> int:
     """Rigid-body velocity of the force- and torque-free swimmer (paper eq. 1).
 
     Parameters
@@ -251,7 +262,7 @@ def swimmer_velocity(r, q, phase, B, G, P, W, h_implicit, v):
 
 
 @njit(cache=True, error_model="numpy")
-def body_gap(r, q, phase, P, W):
+def body_gap(r: FloatArray, q: FloatArray, phase: float, P: SwimmerConsts, W: Workspace) -> float:
     """Smallest distance, m, from the body's surface to the wall (negative: inside).
 
     The head's lowest point (:func:`~mtbsim.physics.contact.ellipsoid_lowest_point`)
@@ -266,7 +277,7 @@ def body_gap(r, q, phase, P, W):
 
 
 @njit(cache=True, error_model="numpy")
-def surface_gap(P, W):
+def surface_gap(P: SwimmerConsts, W: Workspace) -> float:
     """Smallest distance (m) from the body's samples ``W.low`` (the head's lowest point)
     and ``W.points`` (the flagellum's, less its radius) to the wall."""
     g = W.low[2] - P.z_wall

@@ -171,7 +171,7 @@ def _offset_to_si(ureg, number: float, parsed, target, value: str,
         raise ValueError(f"expected {DIMENSIONS[dimension].words}, got {value!r}") from None
 
 
-def to_si(value, dimension: str) -> float:
+def to_si(value: float | str, dimension: str) -> float:
     """Convert a number (SI) or a ``"<number> <unit>"`` string to an SI float.
 
     Parameters
@@ -243,7 +243,7 @@ def _scaled(number: str, factor: float) -> float:
     return float(number) * factor
 
 
-def to_unit(value, unit: str) -> float:
+def to_unit(value: float | str, unit: str) -> float:
     """Convert a number (taken as already in ``unit``) or a ``"<number> <unit>"`` string
     to ``unit``, an SI unit in pint's syntax (``"m/s"``, ``"J"``, ``"1"``) that need not
     be the unit of a :data:`DIMENSIONS` entry (a metric's unit, say).
