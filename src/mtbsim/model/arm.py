@@ -19,9 +19,9 @@ from mtbsim.model.arm_params import (
     Arm,
     Control,
     RampReference,
-    Reference,
     SineReference,
     StepReference,
+    TableReference,
 )
 from mtbsim.physics.dh import (
     PRISMATIC,
@@ -87,8 +87,12 @@ class ArmConsts(NamedTuple):
     ctrl_kind: int
 
 
-def reference_of(ref: Reference) -> ReferenceProfile:
-    """The compiled reference profile of a reference record (one class per kind)."""
+def reference_of(
+    ref: SineReference | StepReference | RampReference | TableReference,
+) -> ReferenceProfile:
+    """The compiled reference profile of a time reference record (one class per kind of
+    :data:`~mtbsim.model.arm_params.TIME_REFERENCES`; path and target references have
+    none: the guidance supplies their heading)."""
     if isinstance(ref, SineReference):
         return sine_reference(ref.amplitude, ref.frequency, ref.phase, ref.offset)
     if isinstance(ref, StepReference):

@@ -50,7 +50,7 @@ def _uniform(key, i):
 
 
 @njit(cache=True)
-def stream_key(seed: int, stream: int, counter: int) -> int:
+def stream_key(seed: int | np.uint64, stream: int, counter: int) -> int:
     """uint64 key of the deviates of ``(seed, stream, counter)`` (all non-negative ints);
     an ``int`` when called from Python."""
     k = _mix(np.uint64(seed) + _GOLDEN)
@@ -59,7 +59,8 @@ def stream_key(seed: int, stream: int, counter: int) -> int:
 
 
 @njit(cache=True)
-def normal_deviates(seed: int, stream: int, counter: int, out: FloatArray) -> None:
+def normal_deviates(seed: int | np.uint64, stream: int, counter: int,
+                    out: FloatArray) -> None:
     """Fill ``out`` with standard normal deviates of ``(seed, stream, counter)``.
 
     Box-Muller on pairs of counter-based uniforms; a pure function of its arguments.
