@@ -80,3 +80,43 @@ def test_every_missing_key_is_listed_at_once():
 def test_an_error_in_a_tagged_table_is_named_without_the_tag():
     with pytest.raises(ConfigError, match=r"^field\.times: must start at 0"):  # no .uniform
         load_scenario("msr1-uturn", **{"field.times": [1.0, 3.0]})
+
+
+UNIT_WORDS = re.compile(r"\b1/\(|\bm\^2|\brad\^2|\b1/J\b|\bA s/rad\b|\b1/m\b|\bs/m\b")
+
+
+def _rows():
+    """(key, unit, description) of every row of docs/scenario.md's key tables."""
+    rows = re.findall(r"^\| `([^`]+)` \| [^|]* \| ([^|]*) \| [^|]* \| (.*) \|$",
+                      as_markdown(), re.M)
+    assert len(rows) > 80
+    return rows
+
+
+def test_no_dimensional_key_is_listed_as_a_pure_number():
+    """Issue 21: reward weights, Kalman noise densities and gains showed unit "1"
+    although their values are dimensional (their descriptions named the units)."""
+    offenders = [k for k, unit, text in _rows() if unit.strip() == "1" and UNIT_WORDS.search(text)]
+    assert not offenders, offenders
+
+
+@pytest.mark.parametrize(("key", "unit", "given", "si"), [
+    ("control.reward.heading", "1/(rad^2 s)", "2 1/(rad^2 s)", 2.0),
+    ("control.reward.position", "1/(m^2 s)", "1 1/(um^2 s)", 1e12),
+    ("control.reward.energy", "1/J", "1 1/kJ", 1e-3),
+    ("sensing.kalman_acceleration_psd", "m^2/s^3", "1 um^2/s^3", 1e-12),
+    ("sensing.kalman_heading_psd", "rad^2/s", "2 rad^2/s", 2.0),
+    ("control.gains.K_p31", "1/s", "3 1/s", 3.0),
+    ("control.gains.K_p32", "A s/rad", "2 mA s/rad", 2e-3),
+    ("control.gains.K_ia32", "s/rad", "1 s/rad", 1.0),
+    ("control.gains.K_p33", "1/A", "1 1/mA", 1e3),
+    ("control.gains.K_px", "1/m", "1 1/mm", 1e3),
+    ("control.gains.K_dy", "s/m", "1 s/mm", 1e3)])
+def test_dimensional_keys_carry_their_unit_and_accept_one(key, unit, given, si):
+    units = {k: u.strip() for k, u, _ in _rows()}
+    assert units[key.rsplit(".", 1)[1]] == unit
+    scenario = load_scenario("paper-i", **{key: given})
+    value = scenario
+    for part in key.split("."):
+        value = getattr(value, part)
+    assert value == pytest.approx(si, rel=1e-12)

@@ -11,7 +11,7 @@ from pydantic import Discriminator, Field, Tag, model_validator
 from mtbsim.control.cascade import GAIN_NAMES, PAPER_GAINS_I, PAPER_GAINS_II
 from mtbsim.model.field_params import Magnet
 from mtbsim.model.guidance_params import PathReference, TargetReference
-from mtbsim.model.records import NonNegative, Number, Positive, Quantity, Record
+from mtbsim.model.records import Number, Positive, Quantity, Record
 
 GAIN_SETS = {"paper-i": PAPER_GAINS_I, "paper-ii": PAPER_GAINS_II}
 """The two printed gain sets of the paper (Section III)."""
@@ -97,19 +97,28 @@ class Gains(Record):
 
     In a scenario file: a table of the eleven names, a list of eleven numbers in this
     order, or the name of a printed set ("paper-i", "paper-ii").
+
+    Units follow from the loops' SI signals: the heading cascade turns rad into a yaw
+    rate (K_p31, 1/s), a rate error into a current (K_p32, A s/rad) and a current error
+    into the PWM command (K_p33, 1/A); the x/y loops turn a joint error in m into the
+    command (K_px, K_py 1/m; K_dx, K_dy s/m). Each K_ia has the reciprocal unit of its
+    loop's error, so that K_ia |e| is a pure number. As printed (eq. 13), the adaptive
+    integral gain 1/(sqrt(K_ia |e|) + 1) is a pure number, so the integral term carries
+    the error's unit times s: the paper's law is not dimensionally homogeneous there,
+    and the printed gains hold for SI signals only.
     """
 
-    K_p31: NonNegative
-    K_p32: NonNegative
-    K_ia32: NonNegative
-    K_p33: NonNegative
-    K_ia33: NonNegative
-    K_px: NonNegative
-    K_iax: NonNegative
-    K_py: NonNegative
-    K_iay: NonNegative
-    K_dx: NonNegative
-    K_dy: NonNegative
+    K_p31: Quantity("per_time", ge=0)
+    K_p32: Quantity("current_per_angular_rate", ge=0)
+    K_ia32: Quantity("per_angular_rate", ge=0)
+    K_p33: Quantity("per_current", ge=0)
+    K_ia33: Quantity("per_current", ge=0)
+    K_px: Quantity("per_length", ge=0)
+    K_iax: Quantity("per_length", ge=0)
+    K_py: Quantity("per_length", ge=0)
+    K_iay: Quantity("per_length", ge=0)
+    K_dx: Quantity("time_per_length", ge=0)
+    K_dy: Quantity("time_per_length", ge=0)
 
     @model_validator(mode="before")
     @classmethod
@@ -223,12 +232,12 @@ class Reward(Record):
     at the period's end (heading: reference minus swimmer yaw; position: swimmer minus
     magnet, horizontal) and the electrical energy ``E_in`` spent during it."""
 
-    heading: NonNegative = 1.0
+    heading: Quantity("heading_weight", ge=0) = 1.0
     """Weight of the squared heading error, 1/(rad^2 s) (estimate: unit weight)."""
-    position: NonNegative = 1e8
+    position: Quantity("offset_weight", ge=0) = 1e8
     """Weight of the squared magnet-swimmer offset, 1/(m^2 s) (estimate: 10 um of
     offset costs as much as 0.1 rad of heading error)."""
-    energy: NonNegative = 1e-2
+    energy: Quantity("per_energy", ge=0) = 1e-2
     """Weight of the electrical energy, 1/J (estimate: 1 J costs as much as 0.1 rad of
     heading error held for 1 s)."""
 

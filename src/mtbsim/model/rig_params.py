@@ -7,7 +7,7 @@ from typing import Literal
 
 from pydantic import model_validator
 
-from mtbsim.model.records import NonNegative, Quantity, Record
+from mtbsim.model.records import Quantity, Record
 
 
 class Noise(Record):
@@ -48,10 +48,10 @@ class Sensing(Record):
                          Quantity("length")] | None = None
     """``(x_min, x_max, y_min, y_max)`` of the imaged region in the lab, m; a cell
     leaving it ends the run with status "lost". None: unbounded."""
-    kalman_acceleration_psd: NonNegative = 1e-10
+    kalman_acceleration_psd: Quantity("acceleration_psd", ge=0) = 1e-10
     """kalman: spectral density of the white acceleration driving the velocity,
     m^2/s^3. Estimate: a 25 um/s swimmer turning at ~0.3 rad/s."""
-    kalman_heading_psd: NonNegative = 1e-2
+    kalman_heading_psd: Quantity("angle_psd", ge=0) = 1e-2
     """kalman: spectral density of the heading's process noise, rad^2/s. Estimate:
     of the order of the measured angle variance times the frame rate / 10."""
 

@@ -63,6 +63,23 @@ DIMENSIONS = {
                                 "a speed constant (angular rate per voltage)"),
     "moment_of_inertia": Dimension("kg*m**2", "kg m^2", "a moment of inertia"),
     "temperature": Dimension("K", "K", "a temperature"),
+    # controller coefficients (SI error in, PWM command or SI reference out)
+    "per_time": Dimension("1/s", "1/s", "a rate (per unit time)"),
+    "current_per_angular_rate": Dimension("A*s/rad", "A s/rad",
+                                          "a current per angular rate"),
+    "per_angular_rate": Dimension("s/rad", "s/rad", "a reciprocal angular rate"),
+    "per_current": Dimension("1/A", "1/A", "a reciprocal current"),
+    "per_length": Dimension("1/m", "1/m", "a reciprocal length"),
+    "time_per_length": Dimension("s/m", "s/m", "a reciprocal speed"),
+    # reward weights and estimator noise densities
+    "heading_weight": Dimension("1/rad**2/s", "1/(rad^2 s)",
+                                "a weight per squared angle and time"),
+    "offset_weight": Dimension("1/m**2/s", "1/(m^2 s)",
+                               "a weight per squared length and time"),
+    "per_energy": Dimension("1/J", "1/J", "a reciprocal energy"),
+    "acceleration_psd": Dimension("m**2/s**3", "m^2/s^3",
+                                  "a spectral density of acceleration"),
+    "angle_psd": Dimension("rad**2/s", "rad^2/s", "a spectral density of an angle"),
 }
 """Dimension name (as given to ``Quantity``) -> SI unit and wording."""
 
