@@ -257,15 +257,15 @@ def test_table_is_cached_by_shape(tmp_path, monkeypatch):
 
     monkeypatch.setenv("MTBSIM_CACHE_DIR", str(tmp_path))
     monkeypatch.setattr(cache, "node_samples", fake)
-    first = cache.load_or_build(GEOMETRY, 4, workers=1, progress=False)
+    first = cache.load_or_build(GEOMETRY, 4, workers=1)
     n = len(calls)
-    again = cache.load_or_build(GEOMETRY, 4, workers=1, progress=False)
+    again = cache.load_or_build(GEOMETRY, 4, workers=1)
     assert len(calls) == n  # read from disk
     assert np.array_equal(first.table, again.table)
     cache.load_or_build({k: (v if k == "chirality" else 2 * v) for k, v in GEOMETRY.items()},
-                        4, workers=1, progress=False)
+                        4, workers=1)
     assert len(calls) == n  # a similar cell: the same table
-    other = cache.load_or_build({**GEOMETRY, "length": 5e-6}, 4, workers=1, progress=False)
+    other = cache.load_or_build({**GEOMETRY, "length": 5e-6}, 4, workers=1)
     assert len(calls) == 2 * n  # another shape, another table
     assert other.table.shape[1:] == first.table.shape[1:]
     assert len(list(tmp_path.iterdir())) == 2
@@ -285,5 +285,23 @@ def test_a_daemonic_process_builds_in_process(tmp_path, monkeypatch):
         raise AssertionError("a process pool inside a daemonic process")
 
     monkeypatch.setattr(cache, "ProcessPoolExecutor", no_pool)
-    table = cache.build_table(GEOMETRY, 4, workers=2, progress=False)
+    table = cache.build_table(GEOMETRY, 4, workers=2)
     assert np.all(np.isfinite(table.table))
+
+
+def test_a_table_build_logs_its_announcement_and_writes_nothing_to_stderr(
+        tmp_path, monkeypatch, caplog, capfd):
+    """Issue 21: library code reports through logging and callbacks, not stderr writes
+    (the build wrote its announcement and a bar to sys.stderr itself)."""
+    import logging
+
+    from mtbsim.simulate import hydro_cache as cache
+
+    monkeypatch.setattr(cache, "node_samples", _fake_samples)
+    ticks = []
+    with caplog.at_level(logging.WARNING, logger="mtbsim"):
+        cache.build_table(GEOMETRY, 4, workers=1, progress=ticks.append)
+    assert capfd.readouterr().err == ""
+    (record,) = [r for r in caplog.records if r.name.startswith("mtbsim")]
+    assert "reference solves" in record.getMessage() and record.levelno == logging.WARNING
+    assert ticks == [1] * len(cache.table_jobs(GEOMETRY, 4))

@@ -530,13 +530,23 @@ def _build_tables(scenarios) -> None:
     """Build the hydrodynamic table of each new cell shape once, here, before the runs
     (they would each build it); a line gives the expected time first. A shape whose
     table cannot be built is left to its run, which fails with one line naming it."""
-    from mtbsim.simulate.hydro_cache import HydroTableError, load_or_build, missing_tables
+    from mtbsim.app.progress import BatchProgress
+    from mtbsim.simulate.hydro_cache import (
+        HydroTableError,
+        load_or_build,
+        missing_tables,
+        table_jobs,
+    )
 
     for geometry, resolution in missing_tables(scenarios):
+        bar = BatchProgress(len(table_jobs(geometry, resolution)), what="table nodes")
         try:
-            load_or_build(geometry, resolution, workers=min(2, os.cpu_count() or 1))
+            load_or_build(geometry, resolution, workers=min(2, os.cpu_count() or 1),
+                          progress=bar.update)
         except HydroTableError:
             pass
+        finally:
+            bar.close()
 
 
 class _RunsFailed(Exception):

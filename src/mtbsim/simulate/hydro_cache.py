@@ -12,10 +12,10 @@ reader never sees half a table; a file that cannot be read is rebuilt.
 
 import hashlib
 import json
+import logging
 import multiprocessing
 import os
-import sys
-import time
+from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor
 from importlib import resources
 from pathlib import Path
@@ -37,6 +37,8 @@ from mtbsim.physics.hydro.calibrated import (
     tail_rotation,
 )
 from mtbsim.physics.hydro.stokeslets import extrapolated_problem
+
+logger = logging.getLogger(__name__)
 
 FORMAT_VERSION = 5
 SECONDS_PER_NODE = 0.8
@@ -169,22 +171,15 @@ def assemble_table(geometry: dict, results: list) -> HydroTable:
     return HydroTable(hermite_table(log_gaps, pitches, coeffs), free, log_gaps, pitches)
 
 
-def _progress(done: int, total: int, started: float) -> None:
-    width = 30
-    filled = width * done // total
-    elapsed = time.monotonic() - started
-    eta = elapsed / done * (total - done) if done else float("nan")
-    sys.stderr.write(f"\rmtbsim: building the hydrodynamic table [{'#' * filled}"
-                     f"{'.' * (width - filled)}] {done}/{total}, {eta:.0f} s left ")
-    if done == total:
-        sys.stderr.write("\n")
-    sys.stderr.flush()
-
-
 def build_table(geometry: dict, resolution: int, workers: int = 2,
-                progress: bool = True) -> HydroTable:
+                progress: Callable[[int], None] | None = None) -> HydroTable:
     """Compute the table from the reference (minutes; ``workers`` processes, one inside
     a daemonic process such as a Dask worker, which may not start children).
+
+    The expected time is announced first as a warning on the ``mtbsim`` logger (the
+    work takes minutes); ``progress``, when given, is called with 1 after each node
+    (``len(table_jobs(geometry, resolution))`` calls in all), e.g. a progress bar's
+    ``update``. Nothing is written to stderr here.
 
     Raises
     ------
@@ -194,25 +189,23 @@ def build_table(geometry: dict, resolution: int, workers: int = 2,
     jobs = table_jobs(geometry, resolution)
     if multiprocessing.current_process().daemon:
         workers = 1
-    if progress:
-        minutes = len(jobs) * N_PSI * SECONDS_PER_NODE / max(workers, 1) / 60.0
-        sys.stderr.write(f"mtbsim: a new cell shape: building its hydrodynamic table once "
-                         f"for this machine ({len(jobs) * N_PSI} reference solves, about "
-                         f"{minutes:.0f} min on {workers} process(es))\n")
+    minutes = len(jobs) * N_PSI * SECONDS_PER_NODE / max(workers, 1) / 60.0
+    logger.warning("mtbsim: a new cell shape: building its hydrodynamic table once for "
+                   "this machine (%d reference solves, about %.0f min on %d process(es))",
+                   len(jobs) * N_PSI, minutes, workers)
     results = [None] * len(jobs)
-    started = time.monotonic()
     try:
         if workers > 1:
             with ProcessPoolExecutor(max_workers=workers) as pool:
                 for i, res in enumerate(pool.map(node_samples, jobs)):
                     results[i] = res
-                    if progress:
-                        _progress(i + 1, len(jobs), started)
+                    if progress is not None:
+                        progress(1)
         else:
             for i, job in enumerate(jobs):
                 results[i] = node_samples(job)
-                if progress:
-                    _progress(i + 1, len(jobs), started)
+                if progress is not None:
+                    progress(1)
     except (np.linalg.LinAlgError, ValueError, FloatingPointError) as exc:
         raise HydroTableError(f"hydro.model: cannot build the calibration table for "
                               f"this geometry: {exc}") from None
@@ -256,7 +249,7 @@ def store_table(geometry: dict, resolution: int, table: HydroTable) -> None:
 
 
 def load_or_build(geometry: dict, resolution: int, workers: int = 2,
-                  progress: bool = True) -> HydroTable:
+                  progress: Callable[[int], None] | None = None) -> HydroTable:
     """The table for ``geometry``: shipped, cached, or built and stored on first use."""
     table = find_table(geometry, resolution)
     if table is None:
