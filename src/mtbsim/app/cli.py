@@ -23,6 +23,7 @@ import sys
 from pathlib import Path
 
 from mtbsim import __version__
+from mtbsim.app.progress import log_to_stderr
 from mtbsim.app.study_cli import STUDY_COMMANDS, add_study_commands, study_command
 
 MAIN_JOB = ("paper-i", "paper-ii", "msr1-bulk", "msr1-wall", "msr1-uturn")
@@ -719,6 +720,7 @@ def main(argv: list[str] | None = None) -> int:
     the finished runs.
     """
     args = _parser().parse_args(argv)
+    log_to_stderr()
     stop = _Stop() if args.command in ("run", "run-main") else None
     try:
         return _command(args, stop)

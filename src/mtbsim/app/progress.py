@@ -1,4 +1,5 @@
-"""Feedback on long work: progress bars on stderr (the compilation's: ``app.kernels``).
+"""Feedback on long work: progress bars on stderr (the compilation's: ``app.kernels``),
+and the command line's handler for the library's log messages.
 
 A bar (tqdm) appears only for work that lasts longer than :data:`DELAY` and only when
 stderr is a terminal; otherwise a run or batch that lasted that long ends with one
@@ -6,11 +7,36 @@ summary line. ``quiet`` silences both. The bars are fed through callbacks
 (``mtbsim.simulate(..., progress=bar.update)``), so the run loop knows nothing of them.
 """
 
+import logging
 import sys
 import time
 
 DELAY = 2.0
 """Seconds of work before a bar (or the final summary line) is shown."""
+
+
+class _StderrHandler(logging.StreamHandler):
+    """Writes each record's message to the *current* ``sys.stderr``."""
+
+    @property
+    def stream(self):
+        return sys.stderr
+
+    @stream.setter
+    def stream(self, value) -> None:
+        pass
+
+
+def log_to_stderr() -> None:
+    """Show the ``mtbsim`` logger's warnings (e.g. a hydrodynamic table that takes
+    minutes to build) on stderr as plain lines; once per process. The library itself
+    only logs: a program that embeds it decides where its messages go."""
+    logger = logging.getLogger("mtbsim")
+    if not any(isinstance(h, _StderrHandler) for h in logger.handlers):
+        handler = _StderrHandler()
+        handler.setLevel(logging.WARNING)
+        handler.setFormatter(logging.Formatter("%(message)s"))
+        logger.addHandler(handler)
 
 
 def _is_tty(stream) -> bool:
