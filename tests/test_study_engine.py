@@ -307,3 +307,38 @@ def test_a_task_that_kills_every_worker_it_meets_is_recorded_failed(tmp_path):
     row = res.runs.iloc[0]
     assert row["status"] == "failed" and "KilledWorker" in row["error"]
     assert len(read_runs(tmp_path)) == 1
+
+
+def test_ecdf_panels_are_titled_in_words_with_display_units(tmp_path, monkeypatch):
+    """Issue 21: every ECDF panel was titled "12 runs" and labelled with the raw metric
+    key in SI (metres for micrometre errors)."""
+    import pandas as pd
+
+    from mtbsim.app.studies import analysis
+    from mtbsim.app.studies.spec import parse_study
+
+    study = parse_study({"name": "mc-demo", "metrics": ["a", "b"],
+                         "design": {"kind": "random", "samples": 8},
+                         "inputs": {"a": {"low": 0.0, "high": 1.0}},
+                         "uncertainty": {"position_error_max_m": {"below": "2 um"}}},
+                        with_scenario=False)
+    rng = np.random.default_rng(0)
+    runs = pd.DataFrame({"status": ["ok"] * 7 + ["failed"],
+                         "position_error_max_m": rng.uniform(1e-6, 3e-6, 8),
+                         "heading_error_rms_rad": rng.uniform(0.01, 0.05, 8)})
+    stats = analysis.uncertainty(study, runs, ["position_error_max_m",
+                                               "heading_error_rms_rad"])
+    figures = []
+    monkeypatch.setattr(analysis, "_save", lambda fig, path: figures.append(fig) or path)
+    analysis.ecdf_figure(study, runs, stats, tmp_path / "ecdf.png")
+    (fig,) = figures
+    axes = [ax for ax in fig.axes if ax.get_visible()]
+    assert [ax.get_title() for ax in axes] == ["position error max", "heading error rms"]
+    assert [ax.get_xlabel() for ax in axes] == ["position error max (µm)",
+                                                "heading error rms (deg)"]
+    assert fig.get_suptitle() == "mc-demo: 7 finished runs, 1 failed (not shown)"
+    line_x = axes[0].lines[0].get_xdata()
+    assert 1.0 <= np.min(line_x) and np.max(line_x) <= 3.0  # in µm, not m
+    (threshold,) = [ln for ln in axes[0].lines[1:]]
+    assert threshold.get_xdata()[0] == pytest.approx(2.0)
+    assert "below 2 µm" in axes[0].get_legend().get_texts()[0].get_text()

@@ -64,20 +64,6 @@ def _flatten(metrics: dict, prefix: str = "") -> list[tuple[str, object]]:
     return out
 
 
-def metric_label(key: str) -> str:
-    """A metric's key in words with its unit: ``position_error_max_m.x`` ->
-    ``position error max, x (m)`` (the unit from the key, as the study tables read
-    it)."""
-    from mtbsim.app.studies.store import metric_unit
-
-    base, _, part = key.partition(".")
-    unit = metric_unit(key)
-    suffix = {"m s-1": "_m_s", "rad s-1": "_rad_s", "1": ""}.get(unit, f"_{unit}")
-    words = base.removesuffix(suffix).replace("_", " ") if suffix else base.replace("_", " ")
-    words += f", {part}" if part else ""
-    return words if unit == "1" else f"{words} ({unit})"
-
-
 def _summary(scenario) -> list[tuple[str, object]]:
     sim = scenario.simulation
     rows = [("mode", scenario.mode), ("simulated time (s)", sim.duration),
@@ -153,6 +139,8 @@ def _figures(result, directory: Path) -> list[tuple[str, bytes]]:
 
 def render_html(result, directory: Path) -> str:
     """The report of ``result`` (saved in ``directory``) as one HTML document."""
+    from mtbsim.app.studies.store import metric_label
+
     sc = result.scenario
     attrs = dict(result.dataset.attrs)
     metrics = dict(result.metrics)

@@ -19,7 +19,13 @@ from SALib.analyze import sobol as sobol_analyze
 
 from mtbsim.app.studies import designs
 from mtbsim.app.studies.spec import Study
-from mtbsim.app.studies.store import BOOK_COLUMNS, STATUS_OK, metric_unit
+from mtbsim.app.studies.store import (
+    BOOK_COLUMNS,
+    STATUS_OK,
+    display_unit,
+    metric_unit,
+    metric_words,
+)
 
 QUANTILES = (0.05, 0.25, 0.5, 0.75, 0.95)
 """Quantiles reported by the Monte Carlo analysis."""
@@ -156,7 +162,7 @@ def sobol_figure(study: Study, indices: dict, path: Path) -> Path:
                    yerr=[table[k][f"{name}_conf"] for k in keys], capsize=3,
                    label={"S1": "first order", "ST": "total"}[name])
         ax.set_xticks(x, [_label(k) for k in keys], rotation=30, ha="right")
-        ax.set(title=metric, ylabel="Sobol index")
+        ax.set(title=metric_words(metric), ylabel="Sobol index")
         ax.axhline(0, color="k", lw=0.5)
     axes[0].legend()
     return _save(fig, path)
@@ -169,27 +175,33 @@ def morris_figure(indices: dict, path: Path) -> Path:
         for key, v in table.items():
             ax.errorbar(v["mu_star"], v["sigma"], xerr=v["mu_star_conf"], fmt="o")
             ax.annotate(_label(key), (v["mu_star"], v["sigma"]), fontsize=8)
-        ax.set(title=metric, xlabel="mu* (per input range)", ylabel="sigma")
+        ax.set(title=metric_words(metric), xlabel="mu* (per input range)", ylabel="sigma")
     return _save(fig, path)
 
 
 def ecdf_figure(study: Study, runs: pd.DataFrame, stats: dict, path: Path) -> Path:
-    """Empirical CDF of each metric, with its threshold."""
+    """Empirical CDF of each metric, with its threshold: one panel per metric titled
+    in words, lengths in µm and angles in degrees, the number of runs once above."""
     fig, axes = _panels(len(stats), height=3.3)
     ok = runs["status"] == STATUS_OK
     for ax, (metric, entry) in zip(axes, stats.items(), strict=True):
-        y = np.sort(runs.loc[ok, metric].to_numpy(float))
+        unit, factor = display_unit(metric)
+        y = np.sort(runs.loc[ok, metric].to_numpy(float)) * factor
         ax.step(y, np.arange(1, len(y) + 1) / len(y), where="post")
         if "threshold" in entry:
             side, value = study.thresholds[metric]
             p = entry["threshold"]["probability"]
-            ax.axvline(value, color="C3", ls="--",
-                       label=f"{side} {value:g}: P = {p:.2f}")
+            ax.axvline(value * factor, color="C3", ls="--",
+                       label=f"{side} {value * factor:.3g} {unit}: P = {p:.2f}".replace(
+                           " 1:", ":"))
             ax.legend(fontsize=8)
-        ax.set(xlabel=f"{metric} ({entry['unit']})", ylabel="fraction of runs",
-               title=f"{len(y)} runs")
+        xlabel = metric_words(metric) + ("" if unit == "1" else f" ({unit})")
+        ax.set(title=metric_words(metric), xlabel=xlabel, ylabel="fraction of runs")
         ax.xaxis.set_major_locator(MaxNLocator(4))
-        ax.ticklabel_format(axis="x", style="sci", scilimits=(-2, 3))
+        ax.ticklabel_format(axis="x", style="sci", scilimits=(-3, 4))
+    failed = int((~ok).sum())
+    fig.suptitle(f"{study.name}: {int(ok.sum())} finished runs"
+                 + (f", {failed} failed (not shown)" if failed else ""))
     return _save(fig, path)
 
 

@@ -16,6 +16,7 @@ the files a study writes (:data:`STUDY_OUTPUTS`).
 """
 
 import json
+import math
 import os
 import shutil
 import time
@@ -51,6 +52,36 @@ def metric_unit(name: str) -> str:
         if base.endswith(suffix):
             return unit
     return "1"
+
+
+def metric_words(key: str) -> str:
+    """A metric's key in words, without its unit: ``position_error_max_m.x`` ->
+    ``position error max, x``."""
+    base, _, part = key.partition(".")
+    unit = metric_unit(key)
+    suffix = {"m s-1": "_m_s", "rad s-1": "_rad_s", "1": ""}.get(unit, f"_{unit}")
+    words = (base.removesuffix(suffix) if suffix else base).replace("_", " ")
+    return words + (f", {part}" if part else "")
+
+
+def metric_label(key: str) -> str:
+    """A metric's key in words with its unit: ``position_error_max_m.x`` ->
+    ``position error max, x (m)`` (the unit from the key, as the study tables read
+    it)."""
+    unit = metric_unit(key)
+    return metric_words(key) if unit == "1" else f"{metric_words(key)} ({unit})"
+
+
+DISPLAY_UNITS = {"m": ("µm", 1e6), "m s-1": ("µm/s", 1e6), "rad": ("deg", 180 / math.pi),
+                 "rad s-1": ("deg/s", 180 / math.pi)}
+"""SI unit of a metric -> (unit of its figures, factor): cells are measured in µm and
+angles read in degrees."""
+
+
+def display_unit(key: str) -> tuple[str, float]:
+    """The unit a figure shows a metric in and the factor from SI."""
+    unit = metric_unit(key)
+    return DISPLAY_UNITS.get(unit, (unit, 1.0))
 
 
 def claim(directory: str | Path, study_id: str, name: str, force: bool = False) -> None:
