@@ -170,9 +170,11 @@ def _parse(value: str, unit: str):
     for pattern, replacement in _SPELLINGS:
         text = pattern.sub(replacement, text)
     try:
-        return ureg, ureg.parse_expression(text)
+        parsed = ureg.parse_expression(text)
     except Exception:  # pint raises many kinds (undefined unit, syntax, tokens)
         raise ValueError(f"unknown unit {unit!r} in {value!r}") from None
+    # pint < 0.24 parses a bare number ("1", the UDUNITS pure number) to an int
+    return ureg, parsed if isinstance(parsed, ureg.Quantity) else ureg.Quantity(parsed)
 
 
 def _offset_to_si(ureg, number: float, parsed, target, value: str,
