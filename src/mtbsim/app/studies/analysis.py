@@ -172,10 +172,14 @@ def morris_figure(indices: dict, path: Path) -> Path:
     """mu* against sigma, one panel per metric."""
     fig, axes = _panels(len(indices))
     for ax, (metric, table) in zip(axes, indices.items(), strict=True):
+        unit, factor = display_unit(metric)
         for key, v in table.items():
-            ax.errorbar(v["mu_star"], v["sigma"], xerr=v["mu_star_conf"], fmt="o")
-            ax.annotate(_label(key), (v["mu_star"], v["sigma"]), fontsize=8)
-        ax.set(title=metric_words(metric), xlabel="mu* (per input range)", ylabel="sigma")
+            mu, sigma = v["mu_star"] * factor, v["sigma"] * factor
+            ax.errorbar(mu, sigma, xerr=v["mu_star_conf"] * factor, fmt="o")
+            ax.annotate(_label(key), (mu, sigma), fontsize=8)
+        per = "" if unit == "1" else f", {unit}"
+        ax.set(title=metric_words(metric), xlabel=f"mu*{per} per input range",
+               ylabel=f"sigma{per}")
     return _save(fig, path)
 
 
