@@ -23,6 +23,7 @@ import sys
 from pathlib import Path
 
 from mtbsim import __version__
+from mtbsim.app.progress import log_to_stderr
 from mtbsim.app.study_cli import STUDY_COMMANDS, add_study_commands, study_command
 
 MAIN_JOB = ("paper-i", "paper-ii", "msr1-bulk", "msr1-wall", "msr1-uturn")
@@ -530,13 +531,23 @@ def _build_tables(scenarios) -> None:
     """Build the hydrodynamic table of each new cell shape once, here, before the runs
     (they would each build it); a line gives the expected time first. A shape whose
     table cannot be built is left to its run, which fails with one line naming it."""
-    from mtbsim.simulate.hydro_cache import HydroTableError, load_or_build, missing_tables
+    from mtbsim.app.progress import BatchProgress
+    from mtbsim.simulate.hydro_cache import (
+        HydroTableError,
+        load_or_build,
+        missing_tables,
+        table_jobs,
+    )
 
     for geometry, resolution in missing_tables(scenarios):
+        bar = BatchProgress(len(table_jobs(geometry, resolution)), what="table nodes")
         try:
-            load_or_build(geometry, resolution, workers=min(2, os.cpu_count() or 1))
+            load_or_build(geometry, resolution, workers=min(2, os.cpu_count() or 1),
+                          progress=bar.update)
         except HydroTableError:
             pass
+        finally:
+            bar.close()
 
 
 class _RunsFailed(Exception):
@@ -709,6 +720,7 @@ def main(argv: list[str] | None = None) -> int:
     the finished runs.
     """
     args = _parser().parse_args(argv)
+    log_to_stderr()
     stop = _Stop() if args.command in ("run", "run-main") else None
     try:
         return _command(args, stop)
