@@ -2,7 +2,7 @@
 
 import sys
 
-from mtbsim.app.bench import main
+from bench_table import main
 
 if __name__ == "__main__":
     sys.exit(main(sys.argv[1:]))

@@ -19,9 +19,9 @@ import argparse
 import os
 import time
 
-from mtbsim.app.api import simulate
-from mtbsim.app.config import load_scenario
-from mtbsim.app.population import simulate_population
+from mtbsim.app.config.loading import load_scenario
+from mtbsim.app.run.api import simulate
+from mtbsim.app.run.population import simulate_population
 
 NEAR_WALL = {
     "noise.thermal": True,

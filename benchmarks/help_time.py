@@ -17,7 +17,7 @@ COMMANDS = ("", "run", "validate", "sweep", "presets", "keys", "plot", "export",
 
 def measure(command: str, repeat: int) -> list[float]:
     """Wall-clock seconds of ``repeat`` fresh ``mtbsim [COMMAND] --help`` processes."""
-    argv = [sys.executable, "-m", "mtbsim.app.cli", *command.split(), "--help"]
+    argv = [sys.executable, "-m", "mtbsim.app.cli.main", *command.split(), "--help"]
     times = []
     for _ in range(repeat):
         t0 = time.perf_counter()

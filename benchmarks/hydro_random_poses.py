@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mtbsim.app.config import load_scenario
+from mtbsim.app.config.loading import load_scenario
 from mtbsim.physics.hydro.calibrated import GAP_NODES, lowest_offset
 from mtbsim.physics.linalg import quat_to_matrix
 from mtbsim.simulate.hydro_validation import model_velocity, reference_velocity

@@ -7,7 +7,7 @@ several centre heights and in bulk (minutes: the reference solves ~30 poses per 
 
 import argparse
 
-from mtbsim.app.config import load_scenario
+from mtbsim.app.config.loading import load_scenario
 from mtbsim.simulate.hydro_validation import phase_averaged
 
 HEIGHTS = (0.45e-6, 0.62e-6, 1.0e-6, 2.0e-6, 5.0e-6, None)

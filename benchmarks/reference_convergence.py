@@ -12,7 +12,7 @@ from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 
-from mtbsim.app.config import load_scenario
+from mtbsim.app.config.loading import load_scenario
 from mtbsim.physics.hydro.stokeslets import CONVERGENCE_ORDER, swimmer_problem
 from mtbsim.physics.linalg import quat_to_matrix
 from mtbsim.simulate.hydro_cache import geometry_of

@@ -1,9 +1,21 @@
 """`mtbsim bench` prints each figure beside this host's stored baseline (issue 17)."""
 
+import importlib.util
 import io
 from contextlib import redirect_stdout
 
-from mtbsim.app import bench
+from mtbsim.app.cli.main import BENCHMARKS
+from mtbsim.app.cli.main import bench as run_bench
+
+
+def load_module(path):
+    spec = importlib.util.spec_from_file_location("bench_under_test", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+bench = load_module(BENCHMARKS / "bench_table.py")
 
 
 def test_a_figure_is_printed_with_its_ratio_to_the_baseline_and_a_regression_marked(
@@ -30,11 +42,16 @@ def test_a_figure_is_printed_with_its_ratio_to_the_baseline_and_a_regression_mar
 def test_the_closed_loop_benchmark_runs_its_warm_ups():
     """Its rig warm-up was shorter than the camera's latency, which a scenario may no
     longer be (issue 20): `mtbsim bench` stopped with a ConfigError."""
-    from mtbsim.app.bench import closed_loop
-
     rows = []
-    closed_loop(rows)
+    bench.closed_loop(rows)
     names = [r[0] for r in rows]
     assert "paper-i real-time factor (simulated / wall)" in names
     assert any("thermal noise + Kalman camera" in n for n in names)
     assert all(r[1] > 0 for r in rows if r[2] in ("s", "x"))
+
+
+def test_bench_without_the_benchmarks_folder_says_where_they_are(tmp_path, capsys):
+    """An installed wheel has no benchmarks/: one line naming the folder, exit 2."""
+    assert run_bench(["--quick"], folder=tmp_path / "benchmarks") == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "benchmarks/" in err[0] and "checkout" in err[0], err

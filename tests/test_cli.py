@@ -8,7 +8,7 @@ import sys
 import numpy as np
 import xarray as xr
 
-from mtbsim.app.cli import main
+from mtbsim.app.cli.main import main
 
 
 def test_presets_lists_the_shipped_scenarios(capsys):
@@ -25,7 +25,7 @@ def test_validate_prints_the_resolved_scenario(capsys):
 def test_bad_input_exits_2_with_one_line_and_no_output(tmp_path):
     out = tmp_path / "res"
     proc = subprocess.run(
-        [sys.executable, "-m", "mtbsim.app.cli", "run", "msr1-wall", "--out", str(out),
+        [sys.executable, "-m", "mtbsim.app.cli.main", "run", "msr1-wall", "--out", str(out),
          "--set", "swimmer.head_semi_major=-1"],
         capture_output=True, text=True, check=False)
     assert proc.returncode == 2
@@ -120,7 +120,7 @@ def test_a_non_finite_state_is_a_clear_error_without_output(tmp_path, monkeypatc
     import pytest
 
     import mtbsim
-    from mtbsim.app import api
+    from mtbsim.app.run import api
     from mtbsim.simulate.runs import Run
 
     class Broken(Run):

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 import mtbsim
-from mtbsim.app.config import ConfigError
+from mtbsim.app.config.loading import ConfigError
 
 
 @pytest.fixture(scope="module")

@@ -10,13 +10,13 @@ import time
 import pytest
 
 import mtbsim
-from mtbsim.app import kernels
+from mtbsim.app.run import kernels
 
 COUNT = '''
 import sys, time
 from numba.core import event
 import mtbsim
-from mtbsim.app.kernels import ensure_compiled
+from mtbsim.app.run.kernels import ensure_compiled
 compiled = []
 class Count(event.Listener):
     def on_start(self, ev): pass
@@ -53,7 +53,7 @@ def test_without_a_terminal_the_compilation_prints_whole_lines():
 
 def test_a_second_process_waits_for_the_compile_lock(tmp_path, monkeypatch):
     monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
-    code = ("import time; from mtbsim.app.kernels import compile_lock\n"
+    code = ("import time; from mtbsim.app.run.kernels import compile_lock\n"
             "with compile_lock():\n    print('held', flush=True); time.sleep(1.5)")
     with subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE,
                           text=True) as holder:
@@ -70,7 +70,7 @@ def test_the_provenance_holds_the_compile_time_apart_from_the_wall_time():
     assert first.provenance["compile_s"] >= 0.0
     again = mtbsim.simulate(sc)  # loaded in this process: nothing to do
     assert again.provenance["compile_s"] == 0.0
-    given = mtbsim.app.api.simulate(sc, compile_s=12.5)
+    given = mtbsim.app.run.api.simulate(sc, compile_s=12.5)
     assert given.provenance["compile_s"] == 12.5
     assert 0 < given.provenance["wall_time_s"] < 12.5
 

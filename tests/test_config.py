@@ -2,7 +2,7 @@
 
 import pytest
 
-from mtbsim.app.config import ConfigError, load_scenario, preset_names, scenario_to_toml
+from mtbsim.app.config.loading import ConfigError, load_scenario, preset_names, scenario_to_toml
 from mtbsim.model.units import to_si
 
 

@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 
 import mtbsim
-from mtbsim.app.cli import _parser, main
+from mtbsim.app.cli.main import _parser, main
 
 ROOT = Path(__file__).resolve().parents[1]
 DOCS = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
@@ -53,7 +53,7 @@ def test_every_markdown_table_has_as_many_cells_as_its_header(path):
 
 
 def test_the_readme_commands_parse_and_name_what_exists(tmp_path, monkeypatch):
-    from mtbsim.app.config import preset_names
+    from mtbsim.app.config.loading import preset_names
     from mtbsim.app.studies.spec import load_study
 
     monkeypatch.chdir(tmp_path)  # an installed package: no checkout around

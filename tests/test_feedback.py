@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 import mtbsim
-from mtbsim.app import progress
-from mtbsim.app.cli import main
-from mtbsim.app.step_response import step_response
+from mtbsim.app.cli import progress
+from mtbsim.app.cli.main import main
+from mtbsim.app.run.step_response import step_response
 
 
 def test_progress_callback_sees_the_simulated_time_and_changes_nothing():
@@ -114,7 +114,7 @@ def test_duration_takes_a_unit(tmp_path):
 @pytest.mark.parametrize("command", [[], ["run"], ["keys"], ["plot"], ["export"],
                                      ["animate"], ["report"], ["sweep"], ["presets"]])
 def test_help_has_a_description_and_loads_nothing_heavy(command):
-    code = ("import sys; from mtbsim.app.cli import main\n"
+    code = ("import sys; from mtbsim.app.cli.main import main\n"
             f"try: main({[*command, '--help']!r})\n"
             "except SystemExit: pass\n"
             "heavy = [m for m in ('numba', 'numpy', 'pydantic', 'pint', 'matplotlib', "

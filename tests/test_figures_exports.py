@@ -7,8 +7,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mtbsim.app import plots
-from mtbsim.app.cli import main
+from mtbsim.app.cli.main import main
+from mtbsim.app.figures import plots
 
 FIGURES_CLOSED_LOOP = {"trajectory.png", "tracking_xy.png", "heading.png", "errors.png",
                        "wall_gap.png"}
@@ -47,7 +47,7 @@ def test_figures_name_the_scenario_keep_text_inside_and_insets_off_the_data(
     """Every text inside the figure (no cut label), the scenario named, every legend
     outside its axes, every inset over no data of its parent axes, the top view with
     equal axes."""
-    from mtbsim.app.saved import load_result
+    from mtbsim.app.results.saved import load_result
 
     checked = []
     original = plots._save
@@ -96,7 +96,7 @@ def test_figures_name_the_scenario_keep_text_inside_and_insets_off_the_data(
 
 
 def test_error_figure_legend_gives_the_rms_and_max(saved, tmp_path, monkeypatch):
-    from mtbsim.app.saved import load_result
+    from mtbsim.app.results.saved import load_result
 
     result = load_result(saved / "paper-i")
     s = result.series()
@@ -163,7 +163,7 @@ def test_animate_writes_playable_files_with_the_expected_frames(saved, tmp_path)
     import imageio_ffmpeg
     from PIL import Image
 
-    from mtbsim.app.animate import frame_times
+    from mtbsim.app.figures.animate import frame_times
 
     gif = tmp_path / "a.gif"
     assert main(["animate", str(saved / "msr1-uturn"), "--out", str(gif), "--fps", "10"]) == 0

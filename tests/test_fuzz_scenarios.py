@@ -14,7 +14,7 @@ from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 import mtbsim
-from mtbsim.app.config import ConfigError, load_scenario
+from mtbsim.app.config.loading import ConfigError, load_scenario
 from mtbsim.model.scenario import Scenario
 
 KEY_FIRST = re.compile(r"^([A-Za-z_]\w*(?:\.\w+)*): \S")

@@ -106,7 +106,7 @@ def test_the_energy_term_never_pays(monkeypatch):
 
 
 def test_a_cold_kernel_cache_is_announced_through_logging(monkeypatch, caplog):
-    import mtbsim.app.kernels as kernels
+    import mtbsim.app.run.kernels as kernels
 
     monkeypatch.setattr(kernels, "is_cold", lambda mode: mode == "closed-loop")
     with caplog.at_level(logging.WARNING, logger="mtbsim"):

@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mtbsim.app.config import load_scenario
+from mtbsim.app.config.loading import load_scenario
 from mtbsim.model.swimmer import make_consts, make_workspace, swimmer_resistance
 from mtbsim.physics.hydro.calibrated import GAP_NODES, lowest_offset
 from mtbsim.physics.linalg import quat_to_matrix

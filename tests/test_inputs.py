@@ -7,8 +7,8 @@ import re
 
 import pytest
 
-from mtbsim.app.cli import main
-from mtbsim.app.config import ConfigError, load_scenario, scenario_to_toml
+from mtbsim.app.cli.main import main
+from mtbsim.app.config.loading import ConfigError, load_scenario, scenario_to_toml
 
 KEY_FIRST = re.compile(r"^[A-Za-z_]\w*(\.\w+)*: ")
 

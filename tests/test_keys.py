@@ -5,9 +5,9 @@ from pathlib import Path
 
 import pytest
 
-from mtbsim.app.cli import main
-from mtbsim.app.config import ConfigError, build_scenario, load_scenario
-from mtbsim.app.keys import as_markdown
+from mtbsim.app.cli.main import main
+from mtbsim.app.config.keys import as_markdown
+from mtbsim.app.config.loading import ConfigError, build_scenario, load_scenario
 from mtbsim.model.scenario import Scenario
 
 DOC = Path(__file__).parents[1] / "docs" / "scenario.md"
@@ -27,7 +27,7 @@ def _schema_keys():
 
 def test_docs_scenario_md_is_current():
     assert DOC.read_text(encoding="utf-8") == as_markdown(), (
-        "docs/scenario.md is stale: python -m mtbsim.app.keys > docs/scenario.md")
+        "docs/scenario.md is stale: python -m mtbsim.app.config.keys > docs/scenario.md")
 
 
 def test_every_record_key_is_in_the_reference(capsys):

@@ -14,16 +14,16 @@ import pytest
 import xarray as xr
 
 import mtbsim
-from mtbsim.app import cli
-from mtbsim.app import result as res
-from mtbsim.app.cli import main
+from mtbsim.app.cli import main as cli
+from mtbsim.app.cli.main import main
+from mtbsim.app.results import result as res
 from mtbsim.model.arm_params import StepReference
 
 SHORT = ["--duration", "0.01", "--no-figures"]
 
 
 def _cli(*args, cwd=None, timeout=120):
-    return subprocess.run([sys.executable, "-m", "mtbsim.app.cli", *args], cwd=cwd,
+    return subprocess.run([sys.executable, "-m", "mtbsim.app.cli.main", *args], cwd=cwd,
                           capture_output=True, text=True, timeout=timeout, check=False)
 
 
@@ -148,7 +148,7 @@ def test_a_result_finished_while_its_folder_was_taken_is_kept(tmp_path):
 # -- clashes and locks -----------------------------------------------------------------
 
 def test_runs_that_would_share_a_folder_are_refused_before_running(tmp_path, capsys):
-    from mtbsim.app.config import scenario_to_toml
+    from mtbsim.app.config.loading import scenario_to_toml
 
     toml = scenario_to_toml(mtbsim.load_scenario("msr1-wall"))
     toml = toml.replace('name = "msr1-wall"\n', "")
@@ -205,7 +205,7 @@ def test_an_interrupted_run_removes_its_scratch_files(tmp_path, capsys, sig, sce
     """Also: while it runs, a second process is refused the same result folder."""
     out = tmp_path / "out"
     with subprocess.Popen(
-            [sys.executable, "-m", "mtbsim.app.cli", "run", *scenarios, "--out", str(out),
+            [sys.executable, "-m", "mtbsim.app.cli.main", "run", *scenarios, "--out", str(out),
              "--duration", "600", "--no-figures", "--jobs", "2"],
             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) as proc:
         try:
@@ -247,13 +247,13 @@ def test_a_signal_swallowed_by_a_finalizer_still_stops_the_run():
 
 
 def test_an_interrupted_batch_keeps_its_finished_runs(tmp_path):
-    from mtbsim.app.config import scenario_to_toml
+    from mtbsim.app.config.loading import scenario_to_toml
 
     long = mtbsim.load_scenario("msr1-wall", simulation={"duration": 600.0}, name="long")
     (tmp_path / "long.toml").write_text(scenario_to_toml(long))
     out = tmp_path / "out"
     with subprocess.Popen(
-            [sys.executable, "-m", "mtbsim.app.cli", "run", str(tmp_path / "long.toml"),
+            [sys.executable, "-m", "mtbsim.app.cli.main", "run", str(tmp_path / "long.toml"),
              "msr1-bulk", "--out", str(out), "--no-figures", "--jobs", "2"],
             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) as proc:
         try:
@@ -304,7 +304,7 @@ def test_an_unwritable_out_is_refused(tmp_path, capsys):
 
 
 def test_sweep_out_naming_a_folder_is_refused_before_running(tmp_path, capsys, monkeypatch):
-    from mtbsim.app import study
+    from mtbsim.app.studies import sweep as study
 
     def no_run(*args, **kw):
         raise AssertionError("a run started")
@@ -320,7 +320,7 @@ def test_sweep_out_naming_a_folder_is_refused_before_running(tmp_path, capsys, m
 
 
 def test_a_failed_run_does_not_stop_the_others(tmp_path, monkeypatch, capsys):
-    from mtbsim.app import api
+    from mtbsim.app.run import api
     from mtbsim.simulate.runs import Run
 
     class BrokenForWall(Run):
@@ -353,7 +353,7 @@ def test_a_run_too_large_for_the_disk_is_refused_at_once(tmp_path):
 
 
 def test_the_size_estimate_matches_the_file(tmp_path):
-    from mtbsim.app.api import output_bytes
+    from mtbsim.app.run.api import output_bytes
 
     sc = mtbsim.load_scenario("msr1-bulk", **{"simulation.duration": 4.0,
                                               "simulation.output_interval": 2.5e-4})
@@ -364,7 +364,7 @@ def test_the_size_estimate_matches_the_file(tmp_path):
 
 
 def test_a_long_run_announces_its_duration(tmp_path, capsys, monkeypatch):
-    from mtbsim.app import api
+    from mtbsim.app.run import api
 
     monkeypatch.setattr(cli, "LONG_RUN_STEPS", 10)
     monkeypatch.setattr(api, "expected_wall_time", lambda sc: 7200.0)
@@ -373,7 +373,7 @@ def test_a_long_run_announces_its_duration(tmp_path, capsys, monkeypatch):
 
 
 def test_the_wall_time_estimate_is_positive():
-    from mtbsim.app.api import expected_wall_time
+    from mtbsim.app.run.api import expected_wall_time
 
     sc = mtbsim.load_scenario("msr1-wall", **{"simulation.duration": 100.0})
     assert 0 < expected_wall_time(sc, steps=200) < 1e4
@@ -424,7 +424,7 @@ def test_a_table_override_merges_into_the_table():
 
 
 def test_simulate_accepts_a_preset_name_or_a_path(tmp_path):
-    from mtbsim.app.config import scenario_to_toml
+    from mtbsim.app.config.loading import scenario_to_toml
 
     sc = mtbsim.load_scenario("msr1-bulk", **{"simulation.duration": 0.01})
     (tmp_path / "s.toml").write_text(scenario_to_toml(sc))

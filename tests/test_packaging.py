@@ -97,8 +97,8 @@ def test_the_build_floor_can_write_the_license_field():
 
 def test_every_third_party_import_is_declared():
     """Each top-level import of the package is a core dependency or in the extra that
-    :mod:`mtbsim.app.extras` names for it (platformdirs was missing, issue 21)."""
-    from mtbsim.app.extras import EXTRAS
+    :mod:`mtbsim.app.config.extras` names for it (platformdirs was missing, issue 21)."""
+    from mtbsim.app.config.extras import EXTRAS
 
     aliases = {"PIL": "pillow", "yaml": "pyyaml", "tomli_w": "tomli-w",
                "imageio_ffmpeg": "imageio-ffmpeg", "distributed": "dask",
@@ -125,7 +125,7 @@ def test_every_third_party_import_is_declared():
 ])
 def test_a_missing_extra_is_one_line_naming_what_to_install(tmp_path, blocked, argv, extra):
     code = (f"import sys; sys.modules[{blocked!r}] = None\n"
-            "from mtbsim.app.cli import main\n"
+            "from mtbsim.app.cli.main import main\n"
             f"sys.exit(main({argv!r}))\n")
     proc = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True,
                           text=True, timeout=120, check=False)
@@ -139,7 +139,7 @@ def test_a_missing_extra_is_one_line_naming_what_to_install(tmp_path, blocked, a
 @pytest.mark.parametrize(("extra", "module"), [("gym", "gymnasium"),
                                                ("animate", "imageio_ffmpeg")])
 def test_require_names_the_extra(monkeypatch, extra, module):
-    from mtbsim.app.extras import MissingExtraError, require
+    from mtbsim.app.config.extras import MissingExtraError, require
 
     require(extra, "x")  # installed here: no error
     monkeypatch.setitem(sys.modules, module, None)
@@ -167,7 +167,7 @@ def test_the_package_is_typed():
 
 
 def test_mtbsim_simulate_is_the_function_it_documents():
-    from mtbsim.app import api
+    from mtbsim.app.run import api
 
     assert inspect.signature(mtbsim.simulate) == inspect.signature(api.simulate)
     assert mtbsim.simulate.__doc__ == api.simulate.__doc__
@@ -175,7 +175,7 @@ def test_mtbsim_simulate_is_the_function_it_documents():
 
 
 def test_packaged_studies_run_by_name_from_any_folder(tmp_path, monkeypatch):
-    from mtbsim.app.config import preset_descriptions
+    from mtbsim.app.config.loading import preset_descriptions
     from mtbsim.app.studies.spec import PACKAGED, load_study, study_names
 
     monkeypatch.chdir(tmp_path)
@@ -197,7 +197,7 @@ def test_sweeps_and_study_files_need_no_studies_extra():
             "sys.modules.update(dict.fromkeys(['dask', 'distributed', 'SALib', 'optuna']))\n"
             "from mtbsim.app.studies.spec import load_study\n"
             "from mtbsim.app.studies.store import metric_unit\n"
-            "import mtbsim.app.study\n"
+            "import mtbsim.app.studies.sweep\n"
             "print(load_study('paper-i-sobol').name, metric_unit('x_rad'))\n"
             "from mtbsim.app.studies import run_study\n")
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
@@ -207,7 +207,7 @@ def test_sweeps_and_study_files_need_no_studies_extra():
 
 
 def test_a_module_of_an_extra_maps_to_its_extra():
-    from mtbsim.app.extras import extra_of
+    from mtbsim.app.config.extras import extra_of
 
     assert extra_of(ModuleNotFoundError("x", name="distributed.client")) == "studies"
     assert extra_of(ModuleNotFoundError("x", name="imageio_ffmpeg")) == "animate"

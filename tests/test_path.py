@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 import mtbsim
-from mtbsim.app.config import ConfigError
+from mtbsim.app.config.loading import ConfigError
 from mtbsim.control.guidance import los_heading, path_point, path_project
 from mtbsim.model.guidance_params import PathReference, path_polyline
 

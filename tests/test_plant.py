@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import mtbsim
-from mtbsim.app.config import ConfigError
+from mtbsim.app.config.loading import ConfigError
 from mtbsim.simulate.plant import CommandError, Plant
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -120,7 +120,7 @@ def test_controller_paths_that_do_not_import_are_errors_naming_the_key():
 
 
 def test_mtbsim_run_drives_a_python_controller_from_a_scenario_file(tmp_path):
-    cmd = [sys.executable, "-m", "mtbsim.app.cli", "run",
+    cmd = [sys.executable, "-m", "mtbsim.app.cli.main", "run",
            str(ROOT / "examples" / "paper-i-python.toml"), "--duration", "0.01",
            "--out", str(tmp_path), "--no-figures"]
     done = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=300)

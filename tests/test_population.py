@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from mtbsim.app.config import ConfigError, build_scenario, load_scenario
-from mtbsim.app.population import (
+from mtbsim.app.config.loading import ConfigError, build_scenario, load_scenario
+from mtbsim.app.run.population import (
     draw_cells,
     langevin,
     rotational_friction,
@@ -226,7 +226,7 @@ def test_run_writes_tracks_a_tracking_user_reads(tmp_path):
     import h5netcdf
     import pyarrow.parquet as pq
 
-    from mtbsim.app.cli import main
+    from mtbsim.app.cli.main import main
 
     assert main(["run", "population-uturn", "--set", "population.size=3", "--duration",
                  "20 ms", "--out", str(tmp_path), "--name", "pop", "--quiet"]) == 0
@@ -250,7 +250,7 @@ def test_run_writes_tracks_a_tracking_user_reads(tmp_path):
 
 
 def test_animate_renders_a_population(tmp_path):
-    from mtbsim.app.cli import main
+    from mtbsim.app.cli.main import main
 
     assert main(["run", "population-uturn", "--set", "population.size=4", "--duration",
                  "50 ms", "--out", str(tmp_path), "--name", "pop", "--quiet",
@@ -264,7 +264,7 @@ def test_animate_renders_a_population(tmp_path):
 
 
 def test_single_cell_commands_refuse_a_population_with_one_line(tmp_path, capsys):
-    from mtbsim.app.cli import main
+    from mtbsim.app.cli.main import main
 
     assert main(["run", "population-uturn", "--set", "population.size=2", "--duration",
                  "20 ms", "--out", str(tmp_path), "--name", "pop", "--quiet",

@@ -9,9 +9,9 @@ import textwrap
 import pytest
 
 import mtbsim
-from mtbsim.app import cli
-from mtbsim.app.cli import main
-from mtbsim.app.config import ConfigError
+from mtbsim.app.cli import main as cli
+from mtbsim.app.cli.main import main
+from mtbsim.app.config.loading import ConfigError
 
 SHORT = ["--duration", "0.01", "--no-figures"]
 
@@ -39,8 +39,8 @@ def test_a_raising_python_controller_fails_only_its_own_run(tmp_path, jobs):
     scenario = mtbsim.load_scenario("paper-i", **{
         "name": "boom", "control.kind": "python", "control.command": "magnet",
         "control.controller": "boom:Boom"})
-    (tmp_path / "boom.toml").write_text(mtbsim.app.config.scenario_to_toml(scenario))
-    proc = subprocess.run([sys.executable, "-m", "mtbsim.app.cli", "run", "boom.toml",
+    (tmp_path / "boom.toml").write_text(mtbsim.app.config.loading.scenario_to_toml(scenario))
+    proc = subprocess.run([sys.executable, "-m", "mtbsim.app.cli.main", "run", "boom.toml",
                            "paper-i", "--jobs", jobs, "--out", "out", *SHORT,
                            "--duration", "0.02"],
                           cwd=tmp_path, capture_output=True, text=True, timeout=600)
@@ -135,7 +135,7 @@ def test_study_thresholds_take_units():
 def test_a_run_prints_one_summary_line(tmp_path):
     """Two lines with different times: the progress summary and the run's own (a run
     longer than progress.DELAY = 2 s without a terminal)."""
-    proc = subprocess.run([sys.executable, "-m", "mtbsim.app.cli", "run", "msr1-wall",
+    proc = subprocess.run([sys.executable, "-m", "mtbsim.app.cli.main", "run", "msr1-wall",
                            "--out", str(tmp_path), "--duration", "3", "--no-figures"],
                           capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import mtbsim
-from mtbsim.app.config import ConfigError
+from mtbsim.app.config.loading import ConfigError
 from mtbsim.simulate.runs import Run
 
 SHORT = {"simulation.duration": 0.5}
@@ -122,7 +122,7 @@ def test_field_of_view_without_the_start_is_rejected():
 
 def test_cli_bad_frame_rate_exits_2_with_one_line(tmp_path):
     proc = subprocess.run(
-        [sys.executable, "-m", "mtbsim.app.cli", "run", "paper-i", "--out", str(tmp_path),
+        [sys.executable, "-m", "mtbsim.app.cli.main", "run", "paper-i", "--out", str(tmp_path),
          "--set", "sensing.frame_rate=0"], capture_output=True, text=True, check=False)
     assert proc.returncode == 2
     lines = proc.stderr.strip().splitlines()

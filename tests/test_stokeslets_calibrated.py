@@ -200,7 +200,7 @@ def test_similar_cells_share_one_table(tmp_path, monkeypatch):
 
 
 def test_bad_hydro_input_is_a_one_line_error_naming_the_key():
-    from mtbsim.app.config import ConfigError, load_scenario
+    from mtbsim.app.config.loading import ConfigError, load_scenario
 
     with pytest.raises(ConfigError, match=r"^hydro\.model: "):
         load_scenario("msr1-wall", **{"hydro.model": "stokesian"})
@@ -211,7 +211,7 @@ def test_bad_hydro_input_is_a_one_line_error_naming_the_key():
 
 
 def test_a_geometry_the_table_cannot_be_built_for_exits_2(tmp_path, monkeypatch, capsys):
-    from mtbsim.app.cli import main
+    from mtbsim.app.cli.main import main
     from mtbsim.simulate import hydro_cache as cache
 
     def failing(job):
@@ -230,7 +230,7 @@ def test_a_geometry_the_table_cannot_be_built_for_exits_2(tmp_path, monkeypatch,
 
 
 def test_reference_is_not_time_stepped(tmp_path, capsys):
-    from mtbsim.app.cli import main
+    from mtbsim.app.cli.main import main
 
     code = main(["run", "msr1-wall", "--duration", "0.01", "--out", str(tmp_path),
                  "--set", "hydro.model=reference"])

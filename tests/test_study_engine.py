@@ -13,7 +13,7 @@ import pyarrow.parquet as pq
 import pytest
 
 import mtbsim
-from mtbsim.app.cli import main
+from mtbsim.app.cli.main import main
 from mtbsim.app.studies import read_runs, run_study
 from mtbsim.app.studies.store import RunStore
 from mtbsim.simulate.runs import SimulationError

@@ -12,8 +12,8 @@ import time
 import pyarrow.parquet as pq
 import pytest
 
-from mtbsim.app.cli import main
-from mtbsim.app.result import OutputError
+from mtbsim.app.cli.main import main
+from mtbsim.app.results.result import OutputError
 from mtbsim.app.studies import read_runs, run_study
 from mtbsim.app.studies.store import RunStore
 
@@ -105,7 +105,7 @@ class Warmup(engine.KernelWarmup):  # in __main__: sent to the workers by value
 
 if __name__ == "__main__":
     engine.KernelWarmup = Warmup
-    from mtbsim.app.cli import main
+    from mtbsim.app.cli.main import main
     sys.exit(main(["study", {str(tmp_path / 's.toml')!r}, "--out",
                    {str(tmp_path / 'out')!r}, "--workers", "2", "--no-progress"]))
 """)
@@ -134,7 +134,7 @@ def test_ctrl_c_on_a_study_is_one_line_and_exit_130(tmp_path):
     path.write_text(STUDY.format(duration=1.0).replace(
         "[600.0]", str([600.0 + i for i in range(100)])))  # ~50 s on 2 idle workers
     out = tmp_path / "out"
-    with subprocess.Popen([sys.executable, "-m", "mtbsim.app.cli", "study", str(path),
+    with subprocess.Popen([sys.executable, "-m", "mtbsim.app.cli.main", "study", str(path),
                            "--out", str(out), "--workers", "2", "--no-progress"],
                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                           start_new_session=True, preexec_fn=_default_sigint) as proc:
@@ -282,7 +282,7 @@ def _ishigami(point):
 def test_a_sobol_study_with_few_samples_warns_and_prints_its_intervals(
         tmp_path, client, capsys):
     """N = 8 gave indices above 1 and below 0 with no warning."""
-    from mtbsim.app.study_cli import _study_report
+    from mtbsim.app.studies.commands import _study_report
 
     box = {"low": -math.pi, "high": math.pi}
     tree = {"metrics": ["y"], "design": {"kind": "sobol", "samples": 8, "seed": 1},

@@ -73,7 +73,7 @@ def test_a_tail_length_study_builds_each_new_shape_once_on_the_workers(tmp_path,
 def test_mtbsim_run_builds_a_new_shape_once_before_its_runs(tmp_path, monkeypatch, capfd):
     """Two runs of one new shape: the table is built once, in the parent, after a line
     with its expected time (issue 16: it was built inside each run, unannounced)."""
-    from mtbsim.app.cli import main
+    from mtbsim.app.cli.main import main
 
     monkeypatch.setenv("MTBSIM_CACHE_DIR", str(tmp_path / "cache"))
     real = hydro_cache.node_samples

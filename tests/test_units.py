@@ -4,7 +4,7 @@ import math
 
 import pytest
 
-from mtbsim.app.config import ConfigError, load_scenario
+from mtbsim.app.config.loading import ConfigError, load_scenario
 from mtbsim.model.units import DIMENSIONS, to_si
 
 

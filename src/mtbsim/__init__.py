@@ -23,19 +23,19 @@ from mtbsim._kernel_cache import use_kernel_cache
 use_kernel_cache(__version__)  # before any kernel is defined
 
 # load the (light) subpackage mtbsim.simulate first, then unbind its name here, so that
-# ``mtbsim.simulate`` is the function mtbsim.app.api.simulate itself (``__getattr__``);
+# ``mtbsim.simulate`` is the function mtbsim.app.run.api.simulate itself (``__getattr__``);
 # importing the subpackage later would bind the name to it
 importlib.import_module("mtbsim.simulate")
 globals().pop("simulate")
 
 _EXPORTS = {
-    "ConfigError": "mtbsim.app.config", "load_scenario": "mtbsim.app.config",
-    "preset_names": "mtbsim.app.config", "Result": "mtbsim.app.result",
-    "OutputError": "mtbsim.app.result",
-    "Plant": "mtbsim.app.plant",
+    "ConfigError": "mtbsim.app.config.loading", "load_scenario": "mtbsim.app.config.loading",
+    "preset_names": "mtbsim.app.config.loading", "Result": "mtbsim.app.results.result",
+    "OutputError": "mtbsim.app.results.result",
+    "Plant": "mtbsim.app.run.plant",
     "run_study": "mtbsim.app.studies",  # brings in dask: only on first use
-    "simulate": "mtbsim.app.api", "simulate_many": "mtbsim.app.api",
-    "simulate_population": "mtbsim.app.population",
+    "simulate": "mtbsim.app.run.api", "simulate_many": "mtbsim.app.run.api",
+    "simulate_population": "mtbsim.app.run.population",
     "SimulationError": "mtbsim.simulate.runs",
 }
 

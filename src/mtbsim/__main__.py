@@ -1,7 +1,7 @@
-"""``python -m mtbsim``: the ``mtbsim`` command (:func:`mtbsim.app.cli.main`)."""
+"""``python -m mtbsim``: the ``mtbsim`` command (:func:`mtbsim.app.cli.main.main`)."""
 
 import sys
 
-from mtbsim.app.cli import main
+from mtbsim.app.cli.main import main
 
 sys.exit(main())

@@ -40,7 +40,7 @@ through :mod:`logging` (logger ``mtbsim``) says so.
 
 import logging
 
-from mtbsim.app.extras import require
+from mtbsim.app.config.extras import require
 
 require("gym", "mtbsim.gym")
 
@@ -48,7 +48,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from mtbsim.app.config import load_scenario
+from mtbsim.app.config.loading import load_scenario
 from mtbsim.control.guidance import G_CROSS
 from mtbsim.simulate.plant import Plant
 
@@ -207,7 +207,7 @@ class PathFollowEnv(SteerEnv):
 
 def _warn_if_cold() -> None:
     """Warn (logging) when the closed-loop kernels are not yet in numba's cache."""
-    from mtbsim.app.kernels import COMPILE_SECONDS, is_cold
+    from mtbsim.app.run.kernels import COMPILE_SECONDS, is_cold
 
     if is_cold("closed-loop"):
         logging.getLogger("mtbsim").warning(

@@ -3,7 +3,7 @@
 The distributions are written as a study's varied inputs (docs/studies.md): a table
 ``{distribution = "normal", mean = ..., std = ...}`` per key, ``relative = true`` for a
 factor of the scenario's value. They are checked and sampled at the configuration
-boundary (``mtbsim.app.population``); this record checks the keys.
+boundary (``mtbsim.app.run.population``); this record checks the keys.
 """
 
 from pydantic import Field, field_validator

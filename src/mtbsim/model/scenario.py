@@ -141,7 +141,7 @@ class Scenario(Record):
     noise: Noise = Noise()
     sensing: Sensing = Sensing()
     population: Population | None = None
-    """Many cells that differ by per-cell draws (``mtbsim.app.population``); the
+    """Many cells that differ by per-cell draws (``mtbsim.app.run.population``); the
     swimmer and initial tables give every undrawn value."""
 
     @model_validator(mode="before")

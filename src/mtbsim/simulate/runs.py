@@ -35,7 +35,7 @@ class Series(NamedTuple):
 
     ``units`` is a UDUNITS string, or a tuple of them, one per label of the last
     dimension, for a series whose columns differ in units (stored as one variable per
-    column, see :mod:`mtbsim.app.netcdf`).
+    column, see :mod:`mtbsim.app.results.netcdf`).
     """
 
     name: str

@@ -1,14 +1,15 @@
-"""Studies at scale on dask.distributed: study files, designs, the engine, analysis and
-gain tuning (see ``docs/studies.md``).
+"""Studies: sweeps, and studies at scale on dask.distributed: study files, designs, the
+engine, analysis, gain tuning and the `mtbsim sweep`, `study` and `tune` commands
+(see ``docs/studies.md``).
 
 The engine needs the ``studies`` extra (dask, SALib, optuna); the study files and the
 runs table (:mod:`.spec`, :mod:`.store`, which ``mtbsim sweep`` uses) do not, so the
-names below are imported on first use, after :func:`mtbsim.app.extras.require`.
+names below are imported on first use, after :func:`mtbsim.app.config.extras.require`.
 """
 
 import importlib
 
-from mtbsim.app.extras import require
+from mtbsim.app.config.extras import require
 
 _EXPORTS = {"Study": "spec", "load_study": "spec", "parse_study": "spec",
             "read_runs": "store", "StudyResult": "engine", "run_study": "engine"}

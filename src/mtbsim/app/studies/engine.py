@@ -26,9 +26,9 @@ from pathlib import Path
 import pandas as pd
 from distributed import WorkerPlugin
 
-from mtbsim.app.api import _first_steps, _metrics_only, simulate
-from mtbsim.app.config import ConfigError, scenario_to_toml
-from mtbsim.app.kernels import ensure_compiled
+from mtbsim.app.config.loading import ConfigError, scenario_to_toml
+from mtbsim.app.run.api import _first_steps, _metrics_only, simulate
+from mtbsim.app.run.kernels import ensure_compiled
 from mtbsim.app.studies import designs
 from mtbsim.app.studies.spec import Study, load_study, parse_study
 from mtbsim.app.studies.store import (
@@ -39,7 +39,7 @@ from mtbsim.app.studies.store import (
     claim,
     metric_unit,
 )
-from mtbsim.app.study import flatten
+from mtbsim.app.studies.sweep import flatten
 from mtbsim.model.scenario import Scenario
 from mtbsim.simulate.runs import SimulationError
 

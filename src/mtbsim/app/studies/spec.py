@@ -24,7 +24,7 @@ from pathlib import Path
 
 from pydantic import BaseModel
 
-from mtbsim.app.config import ConfigError, load_scenario
+from mtbsim.app.config.loading import ConfigError, load_scenario
 from mtbsim.model.scenario import Scenario
 from mtbsim.model.units import DIMENSIONS, to_si, to_unit, udunits
 

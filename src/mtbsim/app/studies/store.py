@@ -65,7 +65,7 @@ def claim(directory: str | Path, study_id: str, name: str, force: bool = False) 
     OutputError
         Naming the folder and how to proceed.
     """
-    from mtbsim.app.result import OutputError
+    from mtbsim.app.results.result import OutputError
 
     directory = Path(directory)
     marker = directory / MARKER

@@ -31,7 +31,7 @@ from matplotlib.ticker import (
     NullFormatter,
 )
 
-from mtbsim.app.config import ConfigError, load_scenario, scenario_to_toml
+from mtbsim.app.config.loading import ConfigError, load_scenario, scenario_to_toml
 from mtbsim.app.studies.engine import (
     Task,
     dask_client,

@@ -5,7 +5,7 @@ import inspect
 import sys
 from pathlib import Path
 
-from mtbsim.app.config import ConfigError
+from mtbsim.app.config.loading import ConfigError
 from mtbsim.model.scenario import Scenario
 
 

@@ -305,7 +305,7 @@ def save_figures(series, out: Path, scenario=None, fmt: str = "png", dpi: float 
                   _heading_figure(series, out, name, fmt, dpi, inset, lead),
                   _error_figure(series, out, name, fmt, dpi)]
         if scenario is not None and _rig_on(scenario):
-            from mtbsim.app.rig_plots import rig_figure
+            from mtbsim.app.figures.rig_plots import rig_figure
 
             files += rig_figure(series, scenario, out, fmt=fmt, dpi=dpi)
     return files
@@ -331,8 +331,8 @@ def plot_saved(directory, out=None, fmt: str = "png", dpi: float = 100,
         When ``out`` is another folder that holds files and ``force`` is not set (its
         files could be figures of the same name, and would be replaced).
     """
-    from mtbsim.app.result import OutputError
-    from mtbsim.app.saved import load_result
+    from mtbsim.app.results.result import OutputError
+    from mtbsim.app.results.saved import load_result
 
     result = load_result(directory)
     out = Path(directory) if out is None else Path(out)
@@ -340,7 +340,7 @@ def plot_saved(directory, out=None, fmt: str = "png", dpi: float = 100,
             and any(out.iterdir())):
         raise OutputError(f"{out}: exists and is not empty; --force writes the figures "
                           "into it (replacing files of the same name)")
-    from mtbsim.app.result import record_files
+    from mtbsim.app.results.result import record_files
 
     out.mkdir(parents=True, exist_ok=True)
     files = save_figures(result.series(), out, scenario=result.scenario, fmt=fmt, dpi=dpi,

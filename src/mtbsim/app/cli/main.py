@@ -23,7 +23,7 @@ import sys
 from pathlib import Path
 
 from mtbsim import __version__
-from mtbsim.app.study_cli import STUDY_COMMANDS, add_study_commands, study_command
+from mtbsim.app.studies.commands import STUDY_COMMANDS, add_study_commands, study_command
 
 MAIN_JOB = ("paper-i", "paper-ii", "msr1-bulk", "msr1-wall", "msr1-uturn")
 """Scenarios run by ``make run``."""
@@ -279,7 +279,7 @@ def _load(source: str, assignments: list[str], duration: str | None,
           name: str | None = None):
     """Load a scenario with the CLI's overrides; ``--set`` overrides without a name
     (``--name`` or ``--set name=...``) give the run a :func:`variant_name`."""
-    from mtbsim.app.config import load_scenario, parse_assignment
+    from mtbsim.app.config.loading import load_scenario, parse_assignment
 
     overrides = dict(parse_assignment(a) for a in assignments)
     if duration is not None:
@@ -295,7 +295,7 @@ def _load(source: str, assignments: list[str], duration: str | None,
 
 def _targets(sources: list[str], scenarios, out: Path) -> list[Path]:
     """Result folder of each run; refuses two runs that would write the same one."""
-    from mtbsim.app.config import ConfigError
+    from mtbsim.app.config.loading import ConfigError
 
     seen: dict[str, int] = {}
     for i, scenario in enumerate(scenarios):
@@ -318,8 +318,8 @@ def _size(n: float) -> str:
 def _check_disk(scenarios, out: Path) -> None:
     """Refuse runs whose series cannot fit the free space of ``out``'s file system
     (``out`` exists)."""
-    from mtbsim.app.api import output_bytes
-    from mtbsim.app.config import ConfigError
+    from mtbsim.app.config.loading import ConfigError
+    from mtbsim.app.run.api import output_bytes
 
     need = sum(output_bytes(s) for s in scenarios)
     free = shutil.disk_usage(out).free
@@ -345,7 +345,7 @@ LONG_RUN_S = 60.0
 
 
 def _announce_long_runs(scenarios) -> None:
-    from mtbsim.app.api import expected_wall_time
+    from mtbsim.app.run.api import expected_wall_time
     from mtbsim.simulate.runs import step_counts
 
     for scenario in scenarios:
@@ -365,9 +365,9 @@ def _run_one(scenario, target: Path, figures: bool, force: bool, quiet: bool = T
     """Simulate one scenario, streaming its series into a scratch folder that becomes
     its result folder ``target`` at the end (the caller holds the lock and compiled
     the kernels first, in ``compile_s`` seconds)."""
-    from mtbsim.app.api import simulate
-    from mtbsim.app.progress import RunProgress
-    from mtbsim.app.result import staged
+    from mtbsim.app.cli.progress import RunProgress
+    from mtbsim.app.results.result import staged
+    from mtbsim.app.run.api import simulate
 
     if scenario.population is not None:
         return _run_population(scenario, target, figures, force, quiet)
@@ -398,10 +398,10 @@ def _run_one(scenario, target: Path, figures: bool, force: bool, quiet: bool = T
 def _run_population(scenario, target: Path, figures: bool, force: bool, quiet: bool) -> str:
     """Simulate a population and write its files (tracks, cells, netCDF, metrics,
     figures) into its result folder ``target``."""
-    from mtbsim.app.population import simulate_population
-    from mtbsim.app.population_io import write_population
-    from mtbsim.app.progress import BatchProgress
-    from mtbsim.app.result import staged
+    from mtbsim.app.cli.progress import BatchProgress
+    from mtbsim.app.results.population_io import write_population
+    from mtbsim.app.results.result import staged
+    from mtbsim.app.run.population import simulate_population
 
     bar = BatchProgress(scenario.population.size, what="cells", quiet=quiet)
     with staged(target, force) as folder:
@@ -423,9 +423,9 @@ def run_errors() -> tuple[type[Exception], ...]:
     """The errors that end a run with one line (imported only when one happened):
     bad input, an output that cannot be written, a run that failed, a user
     controller's bad command, a file-system error."""
-    from mtbsim.app.config import ConfigError
-    from mtbsim.app.extras import MissingExtraError
-    from mtbsim.app.result import OutputError
+    from mtbsim.app.config.extras import MissingExtraError
+    from mtbsim.app.config.loading import ConfigError
+    from mtbsim.app.results.result import OutputError
     from mtbsim.control.commands import CommandError
     from mtbsim.simulate.runs import SimulationError
 
@@ -446,7 +446,7 @@ def _execute(scenarios, targets, figures: bool, force: bool, jobs: int, stop,
     from concurrent.futures import ProcessPoolExecutor, wait
     from concurrent.futures.process import BrokenProcessPool
 
-    from mtbsim.app.progress import BatchProgress
+    from mtbsim.app.cli.progress import BatchProgress
 
     errors = []
     single = len(scenarios) == 1
@@ -484,9 +484,9 @@ def _run(sources, out: Path, assignments, duration, figures: bool, jobs: int, st
          quiet: bool = False) -> None:
     """Check everything that can be checked, then run: scenarios, names, free disk
     space, result folders and their locks, before any run starts."""
-    from mtbsim.app.config import ConfigError
-    from mtbsim.app.kernels import ensure_compiled
-    from mtbsim.app.result import check_target, lock, remove_scratch
+    from mtbsim.app.config.loading import ConfigError
+    from mtbsim.app.results.result import check_target, lock, remove_scratch
+    from mtbsim.app.run.kernels import ensure_compiled
 
     if name is not None and len(sources) > 1:
         raise ConfigError(f"name: --name names one run, but {len(sources)} scenarios "
@@ -519,7 +519,7 @@ def _run(sources, out: Path, assignments, duration, figures: bool, jobs: int, st
 def _check_controllers(scenarios) -> None:
     """Import and build each Python controller once before any run: a controller that
     cannot be imported or started is bad input (exit 2), not a failed run."""
-    from mtbsim.app.controllers import load_controller
+    from mtbsim.app.run.controllers import load_controller
 
     for scenario in scenarios:
         if scenario.mode == "closed-loop" and scenario.control.kind == "python":
@@ -595,7 +595,7 @@ def _check_csv_target(path: Path, force: bool = False) -> None:
     ``force``), before any run."""
     import tempfile
 
-    from mtbsim.app.result import OutputError
+    from mtbsim.app.results.result import OutputError
 
     if path.is_dir():
         raise OutputError(f"{path}: is a folder; --out names the CSV file")
@@ -612,13 +612,34 @@ def _check_csv_target(path: Path, force: bool = False) -> None:
         raise OutputError(f"{parent}: cannot write here: {exc.strerror or exc}") from None
 
 
+BENCHMARKS = Path(__file__).resolve().parents[4] / "benchmarks"
+"""The source checkout's benchmarks folder (``mtbsim bench`` runs its ``bench_table.py``)."""
+
+
+def bench(argv: list[str], folder: Path = BENCHMARKS) -> int:
+    """``mtbsim bench``: run ``benchmarks/bench_table.py`` of the source checkout; exit 2 with
+    one line when mtbsim is installed without it (a wheel ships no benchmarks)."""
+    import importlib.util
+
+    path = folder / "bench_table.py"
+    if not path.is_file():
+        print(f"mtbsim: error: the benchmarks live in benchmarks/ of the mtbsim source "
+              f"repository (an installed wheel ships none): run `mtbsim bench` from a "
+              f"checkout; {path} not found", file=sys.stderr)
+        return 2
+    spec = importlib.util.spec_from_file_location("mtbsim_benchmarks_bench", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module.main(argv)
+
+
 def _command(args, stop) -> int:
     if args.command == "presets":
         _presets()
     elif args.command == "keys":
         _keys(args.section)
     elif args.command == "validate":
-        from mtbsim.app.config import scenario_to_toml
+        from mtbsim.app.config.loading import scenario_to_toml
 
         print(scenario_to_toml(_load(args.scenario, args.set, None)), end="")
     elif args.command == "run":
@@ -629,30 +650,28 @@ def _command(args, stop) -> int:
         _check_csv_target(args.out, args.force)
         _sweep(args)
     elif args.command == "plot":
-        from mtbsim.app.plots import plot_saved
+        from mtbsim.app.figures.plots import plot_saved
 
         files = plot_saved(args.directory, args.out, fmt=args.format, dpi=args.dpi,
                            inset=args.inset, force=args.force)
         print(f"{len(files)} figures -> {files[0].parent if files else args.directory}")
     elif args.command == "export":
-        from mtbsim.app.export import export
+        from mtbsim.app.results.export import export
 
         print(export(args.directory, args.to, args.out, force=args.force))
     elif args.command == "animate":
-        from mtbsim.app.animate import animate
+        from mtbsim.app.figures.animate import animate
 
         print(animate(args.directory, args.out, speed=args.speed, fps=args.fps,
                       force=args.force))
     elif args.command == "report":
-        from mtbsim.app.report import write_report
+        from mtbsim.app.figures.report import write_report
 
         print(write_report(args.directory, args.out, force=args.force))
     elif args.command in STUDY_COMMANDS:
         return study_command(args)
     elif args.command == "bench":
-        from mtbsim.app.bench import main as bench_main
-
-        return bench_main([*(["--quick"] if args.quick else []),
+        return bench([*(["--quick"] if args.quick else []),
                            *(["--baseline", args.baseline] if args.baseline else []),
                            *(["--save-baseline"] if args.save_baseline else [])])
     elif args.command == "run-main":
@@ -662,7 +681,7 @@ def _command(args, stop) -> int:
 
 
 def _presets() -> None:
-    from mtbsim.app.config import preset_descriptions
+    from mtbsim.app.config.loading import preset_descriptions
 
     rows = preset_descriptions()
     width = max(len(name) for name in rows)
@@ -671,8 +690,8 @@ def _presets() -> None:
 
 
 def _keys(section: str | None) -> None:
-    from mtbsim.app.config import ConfigError
-    from mtbsim.app.keys import as_text, select
+    from mtbsim.app.config.keys import as_text, select
+    from mtbsim.app.config.loading import ConfigError
 
     try:
         print(as_text(select(section)), end="")
@@ -681,10 +700,10 @@ def _keys(section: str | None) -> None:
 
 
 def _sweep(args) -> None:
-    from mtbsim.app.config import parse_assignment
-    from mtbsim.app.kernels import ensure_compiled
-    from mtbsim.app.progress import BatchProgress
-    from mtbsim.app.study import sweep, sweep_units, write_csv
+    from mtbsim.app.cli.progress import BatchProgress
+    from mtbsim.app.config.loading import parse_assignment
+    from mtbsim.app.run.kernels import ensure_compiled
+    from mtbsim.app.studies.sweep import sweep, sweep_units, write_csv
 
     overrides = dict(parse_assignment(a) for a in args.set)
     if args.duration is not None:
@@ -715,7 +734,7 @@ def main(argv: list[str] | None = None) -> int:
     except run_errors() as exc:
         print(f"mtbsim: error: {_message(exc)}", file=sys.stderr)
     except ModuleNotFoundError as exc:
-        from mtbsim.app.extras import extra_of
+        from mtbsim.app.config.extras import extra_of
 
         extra = extra_of(exc)
         if extra is None:

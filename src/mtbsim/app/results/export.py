@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mtbsim.app.saved import atomic, load_result, output_path
+from mtbsim.app.results.saved import atomic, load_result, output_path
 
 FORMATS = {"csv": ".csv", "mat": ".mat", "parquet": ".parquet"}
 

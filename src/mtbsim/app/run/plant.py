@@ -3,7 +3,7 @@ scenario."""
 
 from pathlib import Path
 
-from mtbsim.app.config import load_scenario
+from mtbsim.app.config.loading import load_scenario
 from mtbsim.model.scenario import Scenario
 from mtbsim.simulate.plant import Plant as _Plant
 

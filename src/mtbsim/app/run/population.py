@@ -4,7 +4,7 @@
 study's inputs (:func:`mtbsim.app.studies.spec.distribution_input`); ``draw_cells``
 gives every cell its values and its own noise seed; ``simulate_population`` runs them
 (``mtbsim.simulate.population``) and returns a :class:`PopulationResult`, whose files
-are written by :mod:`mtbsim.app.population_io`.
+are written by :mod:`mtbsim.app.results.population_io`.
 """
 
 import time
@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from mtbsim.app.config import ConfigError
+from mtbsim.app.config.loading import ConfigError
 from mtbsim.model.field_params import UniformField
 from mtbsim.model.scenario import Scenario, head_drop
 from mtbsim.physics.brownian import BOLTZMANN
@@ -185,7 +185,7 @@ def simulate_population(scenario: Scenario, threads: int | None = None,
     SimulationError
         When a cell's state stops being finite.
     """
-    from mtbsim.app.api import run_information
+    from mtbsim.app.run.api import run_information
     from mtbsim.model.field import make_field_spec
     from mtbsim.model.swimmer import cell_consts
     from mtbsim.simulate.hydro_cache import HydroTableError

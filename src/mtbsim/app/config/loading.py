@@ -181,7 +181,7 @@ def _key(loc) -> str:
 def _message(exc: ValidationError) -> str:
     """One line for a validation error: an unknown key with the valid keys of its table
     (and a close match), else every missing key at once, else the first error."""
-    from mtbsim.app.keys import suggest
+    from mtbsim.app.config.keys import suggest
 
     errors = exc.errors()
     unknown = [e for e in errors if e["type"] == "extra_forbidden"]
@@ -230,7 +230,7 @@ def build_scenario(tree: dict) -> Scenario:
     except ValidationError as exc:
         raise ConfigError(_message(exc)) from None
     if scenario.population is not None:
-        from mtbsim.app.population import check_population
+        from mtbsim.app.run.population import check_population
 
         check_population(scenario)
     return scenario

@@ -31,7 +31,7 @@ import shutil
 from pathlib import Path
 
 from mtbsim import __version__
-from mtbsim.app.config import build_scenario, scenario_to_toml
+from mtbsim.app.config.loading import build_scenario, scenario_to_toml
 from mtbsim.model.scenario import Scenario
 
 NETCDF_ENGINE = "h5netcdf"
@@ -275,7 +275,7 @@ class Result:
         The resolved scenario that produced the run.
     provenance : dict
         How and where the run was made: wall time, date, host, versions, git commit
-        (:func:`mtbsim.app.api.run_information`); empty when unknown.
+        (:func:`mtbsim.app.run.api.run_information`); empty when unknown.
     """
 
     def __init__(self, dataset, metrics: dict, scenario: Scenario,
@@ -299,7 +299,7 @@ class Result:
     def series(self) -> dict:
         """The time series as ``{name: numpy array}`` (what the figures consume)."""
         if self._dataset is None:
-            from mtbsim.app.netcdf import read_series
+            from mtbsim.app.results.netcdf import read_series
 
             return read_series(self._path)
         return {k: v.values for k, v in self.dataset.variables.items()}
@@ -316,8 +316,8 @@ class Result:
         ``metrics.json``, ``provenance.json``, ``scenario.toml`` and the figures. Use
         :meth:`save` unless you manage the folder yourself.
         """
-        from mtbsim.app.netcdf import write_dataset
-        from mtbsim.app.plots import save_figures
+        from mtbsim.app.results.netcdf import write_dataset
+        from mtbsim.app.figures.plots import save_figures
 
         folder = Path(folder)
         nc = folder / "result.nc"

@@ -12,7 +12,7 @@ import html
 import tempfile
 from pathlib import Path
 
-from mtbsim.app.saved import atomic, load_result, output_path
+from mtbsim.app.results.saved import atomic, load_result, output_path
 
 FIGURES = ("tracking_xy", "heading", "errors", "rig_topview", "rig_errors", "trajectory",
            "yaw", "speed", "wall_gap")
@@ -143,7 +143,7 @@ def _figures(result, directory: Path) -> list[tuple[str, bytes]]:
     found = [(n, directory / f"{n}.png") for n in FIGURES if (directory / f"{n}.png").is_file()]
     if found:
         return [(n, p.read_bytes()) for n, p in found]
-    from mtbsim.app.plots import save_figures
+    from mtbsim.app.figures.plots import save_figures
 
     with tempfile.TemporaryDirectory() as tmp:
         save_figures(result.series(), Path(tmp), scenario=result.scenario)

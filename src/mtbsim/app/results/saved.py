@@ -6,14 +6,14 @@ import secrets
 from contextlib import contextmanager
 from pathlib import Path
 
-from mtbsim.app.config import ConfigError
+from mtbsim.app.config.loading import ConfigError
 
 RESULT_FILES = ("result.nc", "metrics.json", "scenario.toml")
 
 
 def load_result(directory):
-    """:class:`~mtbsim.app.result.Result` of a saved folder; ConfigError if it is none."""
-    from mtbsim.app.result import Result
+    """:class:`~mtbsim.app.results.result.Result` of a saved folder; ConfigError if it is none."""
+    from mtbsim.app.results.result import Result
 
     directory = Path(directory)
     if not directory.is_dir():
@@ -47,7 +47,7 @@ def atomic(path: Path):
     """Yield a temporary path beside ``path``, moved onto it when the block succeeds
     (removed when it fails): readers never see a half-written file. A file written into
     a result folder is added to its marker (``mtbsim run --force`` may replace it)."""
-    from mtbsim.app.result import record_files
+    from mtbsim.app.results.result import record_files
 
     path.parent.mkdir(parents=True, exist_ok=True)
     # a fresh name (not mkstemp, whose file is private): the file gets the usual mode

@@ -1,11 +1,11 @@
 """Parameter sweeps: ``sweep`` one scenario key over values on every core (studies of
-many keys: :mod:`mtbsim.app.studies`, the CLI glue: :mod:`mtbsim.app.study_cli`)."""
+many keys: :mod:`mtbsim.app.studies`, the CLI glue: :mod:`mtbsim.app.studies.commands`)."""
 
 import csv
 from pathlib import Path
 
-from mtbsim.app.api import simulate_many
-from mtbsim.app.config import load_scenario
+from mtbsim.app.config.loading import load_scenario
+from mtbsim.app.run.api import simulate_many
 
 
 def flatten(metrics: dict) -> dict:

@@ -1,4 +1,4 @@
-"""Benchmarks of mtbsim (``mtbsim bench``, ``benchmarks/bench.py``): one table.
+"""Benchmarks of mtbsim (``mtbsim bench``, ``python benchmarks/bench.py``): one table.
 
 Wall-clock figures on this machine after compilation (numba's on-disk cache keeps
 later starts fast), except the compilation row. The compiled loops run
@@ -23,8 +23,8 @@ import numpy as np
 from numba import njit
 
 from mtbsim import __version__
-from mtbsim.app.api import simulate, simulate_many
-from mtbsim.app.config import load_scenario
+from mtbsim.app.config.loading import load_scenario
+from mtbsim.app.run.api import simulate, simulate_many
 from mtbsim.model.field import field_at, make_field_spec
 from mtbsim.model.field_params import FixedMagnet
 from mtbsim.model.swimmer import make_consts, make_workspace, swimmer_velocity
@@ -118,7 +118,7 @@ def closed_loop(rows: list) -> float:
 
 def naive_port(rows: list, ours_per_sim_s: float, window: float) -> None:
     """The straightforward NumPy + Magpylib port on a short window, and the ratio."""
-    path = Path(__file__).resolve().parents[3] / "benchmarks" / "naive_port.py"
+    path = Path(__file__).resolve().with_name("naive_port.py")
     if not path.is_file():
         rows.append(("naive port (benchmarks/naive_port.py not found)", float("nan"), ""))
         return
@@ -260,7 +260,7 @@ def long_run_memory(rows: list, duration: float = 60.0) -> None:
     """Peak resident memory of ``mtbsim run paper-i --duration 60`` (1 kHz output)."""
     with tempfile.TemporaryDirectory() as tmp:
         for figures in (False, True):
-            cmd = [sys.executable, "-m", "mtbsim.app.cli", "run", "paper-i", "--duration",
+            cmd = [sys.executable, "-m", "mtbsim.app.cli.main", "run", "paper-i", "--duration",
                    str(duration), "--out", tmp, "--force",
                    *(() if figures else ("--no-figures",))]
             wall, peak = _run_measured(cmd)
@@ -273,7 +273,7 @@ def long_run_memory(rows: list, duration: float = 60.0) -> None:
 def startup(rows: list) -> None:
     """``mtbsim run paper-i --duration 0.1`` with numba's cache warm (best of 3)."""
     with tempfile.TemporaryDirectory() as tmp:
-        cmd = [sys.executable, "-m", "mtbsim.app.cli", "run", "paper-i", "--duration",
+        cmd = [sys.executable, "-m", "mtbsim.app.cli.main", "run", "paper-i", "--duration",
                "0.1", "--out", tmp, "--force"]
         _run_measured(cmd)
         t = min(_run_measured(cmd)[0] for _ in range(3))
@@ -284,7 +284,7 @@ def compilation(rows: list) -> None:
     """``mtbsim run paper-i --duration 0.01 --no-figures`` into an empty numba cache:
     wall time and the compilation time it records (``compile_s``)."""
     with tempfile.TemporaryDirectory() as tmp:
-        cmd = [sys.executable, "-m", "mtbsim.app.cli", "run", "paper-i", "--duration",
+        cmd = [sys.executable, "-m", "mtbsim.app.cli.main", "run", "paper-i", "--duration",
                "0.01", "--out", tmp, "--no-figures", "--quiet"]
         env = {**os.environ, "NUMBA_CACHE_DIR": str(Path(tmp) / "numba")}
         t0 = time.perf_counter()
@@ -396,3 +396,4 @@ def _cpu() -> str:
     except OSError:
         pass
     return platform.processor()
+

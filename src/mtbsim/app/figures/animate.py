@@ -21,9 +21,9 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.patches import Ellipse, Polygon
 
-from mtbsim.app.config import ConfigError
-from mtbsim.app.extras import require
-from mtbsim.app.saved import atomic, load_result, output_path
+from mtbsim.app.config.extras import require
+from mtbsim.app.config.loading import ConfigError
+from mtbsim.app.results.saved import atomic, load_result, output_path
 
 UM, MM = 1e6, 1e3
 SIZE = (10.24, 5.76)
@@ -269,7 +269,7 @@ def animate(directory, out=None, speed: float = 1.0, fps: int = 25,
     if path.suffix.lower() == ".mp4":
         require("animate", "mtbsim animate to .mp4 (a .gif needs no extra)")
     if (Path(directory) / "tracks.parquet").is_file():  # a population
-        from mtbsim.app.population_io import PopulationScene
+        from mtbsim.app.results.population_io import PopulationScene
 
         scene = PopulationScene(Path(directory))
         with atomic(path) as tmp:

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mtbsim.app.population import PopulationResult
+from mtbsim.app.run.population import PopulationResult
 
 UM = 1e6
 
@@ -88,7 +88,7 @@ def write_netcdf(r: PopulationResult, path: Path, attrs: dict) -> None:
     dimension (SI units)."""
     import h5netcdf
 
-    from mtbsim.app.netcdf import TIME_ATTRS, global_attributes, netcdf_attribute
+    from mtbsim.app.results.netcdf import TIME_ATTRS, global_attributes, netcdf_attribute
 
     n, rows = r.yaw.shape
     with h5netcdf.File(path, "w") as f:
@@ -189,8 +189,8 @@ def metrics_figure(r: PopulationResult, path: Path) -> Path:
 
 def write_population(r: PopulationResult, folder: Path, figures: bool = True) -> None:
     """Write every file of a population run into the existing ``folder``."""
-    from mtbsim.app.api import dataset_attributes
-    from mtbsim.app.config import scenario_to_toml
+    from mtbsim.app.run.api import dataset_attributes
+    from mtbsim.app.config.loading import scenario_to_toml
 
     folder = Path(folder)
     attrs = {**dataset_attributes(r.scenario, r.provenance),
@@ -220,7 +220,7 @@ TAIL_S = 1.0
 class PopulationScene:
     """Frames of a saved population (``mtbsim animate``): every cell as a dot with a
     trail of its last :data:`TAIL_S`, the target disc and the time (the frame writer
-    is :func:`mtbsim.app.animate.write_frames`)."""
+    is :func:`mtbsim.app.figures.animate.write_frames`)."""
 
     def __init__(self, folder: Path):
         import h5netcdf

@@ -17,12 +17,12 @@ import h5netcdf
 import numpy as np
 
 from mtbsim import __version__
-from mtbsim.app.config import load_scenario, scenario_to_toml
-from mtbsim.app.controllers import load_controller
-from mtbsim.app.kernels import ensure_compiled
-from mtbsim.app.netcdf import dataset_from_chunks, stream_to_netcdf
-from mtbsim.app.result import Result
-from mtbsim.app.step_response import heading_step_metrics
+from mtbsim.app.config.loading import load_scenario, scenario_to_toml
+from mtbsim.app.results.netcdf import dataset_from_chunks, stream_to_netcdf
+from mtbsim.app.results.result import Result
+from mtbsim.app.run.controllers import load_controller
+from mtbsim.app.run.kernels import ensure_compiled
+from mtbsim.app.run.step_response import heading_step_metrics
 from mtbsim.model.scenario import Scenario
 from mtbsim.simulate.runs import (
     CLOSED_LOOP_SERIES,
@@ -125,7 +125,7 @@ def _reporting(chunks, progress):
 
 def simulate(scenario: Scenario | str | Path, stream_to: str | Path | None = None,
              controller=None, progress=None, *, compile_s: float | None = None) -> Result:
-    """Run a scenario and return its :class:`~mtbsim.app.result.Result`.
+    """Run a scenario and return its :class:`~mtbsim.app.results.result.Result`.
 
     Parameters
     ----------
@@ -141,7 +141,7 @@ def simulate(scenario: Scenario | str | Path, stream_to: str | Path | None = Non
 
     progress : callable, optional
         Called with the simulated time reached, s, after each chunk of
-        :data:`PROGRESS_ROWS` output rows (e.g. ``mtbsim.app.progress.RunProgress``).
+        :data:`PROGRESS_ROWS` output rows (e.g. ``mtbsim.app.cli.progress.RunProgress``).
     compile_s : float, optional
         Seconds the caller already spent compiling this run's kernels (the CLI does
         it before forking its workers); default: the kernels are loaded (or compiled)
@@ -203,7 +203,7 @@ def _is_step(scenario: Scenario) -> bool:
 
 def _metrics_only(scenario: Scenario) -> dict:
     if scenario.population is not None:  # one thread: studies run many in parallel
-        from mtbsim.app.population import simulate_population
+        from mtbsim.app.run.population import simulate_population
 
         return simulate_population(scenario, threads=1).metrics
     controller = None
@@ -260,7 +260,7 @@ def simulate_many(scenarios, workers: int | None = None, keep_series: bool = Tru
         only the metrics dicts, which is what sweeps and tuning need.
     progress : callable, optional
         Called with 1 each time a run finishes (e.g.
-        ``mtbsim.app.progress.BatchProgress.update``).
+        ``mtbsim.app.cli.progress.BatchProgress.update``).
 
     Returns
     -------
