@@ -19,7 +19,7 @@ Run: ``python benchmarks/bench_plant.py`` (after one run to fill the numba cache
 import time
 
 import mtbsim
-from mtbsim.simulate.plant import Plant
+from mtbsim.app.run.plant import Plant
 
 
 class Outer:

@@ -73,7 +73,8 @@ def kernels(rows: list) -> None:
     sc = load_scenario("msr1-wall")
     spec = make_field_spec(FixedMagnet(centre=(0.0, 0.0, 0.02 + 0.62e-6)))
     r, q, v = np.array([0.0, 0.0, 0.62e-6]), quaternion_from_ypr(0.1, 0.0, 0.0), np.zeros(6)
-    for model, table in (("rft", None), ("calibrated", hydro_table_for(sc))):
+    calibrated = hydro_table_for(sc.hydro, sc.swimmer)
+    for model, table in (("rft", None), ("calibrated", calibrated)):
         P = make_consts(sc.swimmer, sc.fluid, sc.wall, table)
         W = make_workspace(P)
         _loop_swimmer(10, r, q, spec, P, W, B, G, v)

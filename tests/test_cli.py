@@ -122,6 +122,7 @@ def test_a_non_finite_state_is_a_clear_error_without_output(tmp_path, monkeypatc
     import mtbsim
     from mtbsim.app.run import api
     from mtbsim.simulate.runs import Run
+    from mtbsim.simulate.system import compile_system
 
     class Broken(Run):
         def __init__(self, *args, **kw):
@@ -130,7 +131,7 @@ def test_a_non_finite_state_is_a_clear_error_without_output(tmp_path, monkeypatc
 
     sc = mtbsim.load_scenario("msr1-wall", **{"simulation.duration": 0.01})
     with pytest.raises(mtbsim.SimulationError, match="non-finite at t = 0 s"):
-        list(Broken(sc).chunks())
+        list(Broken(compile_system(sc)).chunks())
     monkeypatch.setattr(api, "Run", Broken)
     with pytest.raises(mtbsim.SimulationError):
         mtbsim.simulate(sc, stream_to=tmp_path / "r.nc")

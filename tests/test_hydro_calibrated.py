@@ -36,7 +36,8 @@ def scenario(poses):
 
 @pytest.fixture(scope="module")
 def consts(scenario):
-    P = make_consts(scenario.swimmer, scenario.fluid, scenario.wall, hydro_table_for(scenario))
+    P = make_consts(scenario.swimmer, scenario.fluid, scenario.wall,
+                    hydro_table_for(scenario.hydro, scenario.swimmer))
     return P, make_workspace(P)
 
 

@@ -23,7 +23,7 @@ import pytest
 import mtbsim
 from mtbsim.app.cli.main import main
 from mtbsim.app.results.netcdf import netcdf_attribute, stream_to_netcdf
-from mtbsim.simulate.runs import CLOSED_LOOP_SERIES, COORDS, RIG_SERIES, TIME
+from mtbsim.simulate.series import CLOSED_LOOP_SERIES, COORDS, RIG_SERIES, TIME
 
 DOCS = Path(__file__).resolve().parents[1] / "docs" / "matlab.md"
 DURATION = 0.02

@@ -325,7 +325,7 @@ def test_a_failed_run_does_not_stop_the_others(tmp_path, monkeypatch, capsys):
 
     class BrokenForWall(Run):
         def chunks(self):
-            if self.scenario.name == "msr1-wall":
+            if self.system.name == "msr1-wall":
                 raise mtbsim.SimulationError("broken on purpose")
             yield from super().chunks()
 

@@ -9,7 +9,8 @@ import pytest
 
 import mtbsim
 from mtbsim.app.config.loading import ConfigError
-from mtbsim.simulate.plant import CommandError, Plant
+from mtbsim.app.run.plant import Plant
+from mtbsim.simulate.plant import CommandError
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "examples"))

@@ -107,7 +107,7 @@ def test_a_scaled_cell_is_stokes_similar(model):
     pose the velocity is s times and the angular velocity the same (exact Stokes
     similarity at a fixed tail rate)."""
     s = build_scenario({**BULK, "wall": {"enabled": True}, "hydro": {"model": model}})
-    P = make_consts(s.swimmer, s.fluid, s.wall, hydro_table_for(s))
+    P = make_consts(s.swimmer, s.fluid, s.wall, hydro_table_for(s.hydro, s.swimmer))
     P = P._replace(rho_body=P.rho_fluid)
     q = np.array([np.cos(0.1), 0.0, np.sin(0.1), 0.0])  # pitched 0.2 rad
     B, G = np.zeros(3), np.zeros((3, 3))
@@ -124,7 +124,7 @@ def test_a_scaled_cell_is_stokes_similar(model):
 
 def test_a_unit_size_cell_is_the_scenario_cell():
     s = build_scenario(BULK)
-    P = make_consts(s.swimmer, s.fluid, s.wall, hydro_table_for(s))
+    P = make_consts(s.swimmer, s.fluid, s.wall, hydro_table_for(s.hydro, s.swimmer))
     assert cell_consts(P, P.moment, P.tail_rate, 1.0) == P
 
 
@@ -150,11 +150,12 @@ def test_the_same_seed_gives_the_same_population_bit_for_bit_on_any_threads():
 
 def test_the_tracked_cell_is_the_closed_loop_and_the_others_share_its_magnet():
     from mtbsim.simulate.runs import Run
+    from mtbsim.simulate.system import compile_system
 
     base = load_scenario("paper-i", **{"simulation.duration": 0.02})
     pop = base.model_copy(update={"population": Population(size=2)})
     r = simulate_population(pop, threads=2)
-    run = Run(base)
+    run = Run(compile_system(base))
     chunks = list(run.chunks())
     single = np.concatenate([c["swimmer_position"] for c in chunks])
     np.testing.assert_allclose(r.position[0], single, rtol=1e-10, atol=1e-15)
@@ -214,7 +215,7 @@ def test_uturn_times_follow_the_moment_distribution():
 
 def test_rotational_friction_scales_with_the_cube_of_size():
     s = build_scenario(BULK)
-    P = make_consts(s.swimmer, s.fluid, s.wall, hydro_table_for(s))
+    P = make_consts(s.swimmer, s.fluid, s.wall, hydro_table_for(s.hydro, s.swimmer))
     f1 = rotational_friction(P)
     f2 = rotational_friction(cell_consts(P, P.moment, P.tail_rate, 2.0))
     assert f2 == pytest.approx(8.0 * f1, rel=1e-9)

@@ -115,7 +115,8 @@ def test_the_top_view_has_one_title_an_end_and_the_magnet_on_top(run, figures):
 
 
 def test_the_report_names_metrics_in_words_and_shows_the_rig(run, tmp_path):
-    from mtbsim.app.figures.report import metric_label, write_report
+    from mtbsim.app.figures.report import metric_label
+    from mtbsim.app.results.derived import write_report
 
     _, result = run
     folder = result.save(tmp_path / "r")

@@ -9,12 +9,14 @@ import pytest
 import mtbsim
 from mtbsim.app.config.loading import ConfigError
 from mtbsim.simulate.runs import Run
+from mtbsim.simulate.system import compile_system
 
 SHORT = {"simulation.duration": 0.5}
 
 
 def _run(preset="paper-i", chunk_rows=8192, **kw):
-    run = Run(mtbsim.load_scenario(preset, **{**SHORT, **kw}), chunk_rows=chunk_rows)
+    run = Run(compile_system(mtbsim.load_scenario(preset, **{**SHORT, **kw})),
+              chunk_rows=chunk_rows)
     chunks = list(run.chunks())
     series = {k: np.concatenate([c[k] for c in chunks]) for k in chunks[0]}
     return series, run.metrics()

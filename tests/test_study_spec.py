@@ -186,8 +186,8 @@ def test_every_dimension_of_a_scenario_has_its_si_unit():
 
 def test_the_runs_table_writes_units_in_udunits_spelling_as_result_nc():
     """``A m2`` and ``rad s-1`` as in result.nc, not pint's ``A m^2`` (issue 21)."""
+    from mtbsim.app.config.inputs import key_unit
     from mtbsim.app.config.loading import load_scenario
-    from mtbsim.app.studies.spec import key_unit
     from mtbsim.app.studies.store import metric_unit
 
     scenario = load_scenario("paper-i")

@@ -52,7 +52,7 @@ def test_the_cli_warns_once_when_a_run_leaves_the_validated_range(tmp_path, capf
 
 
 def test_the_report_shows_the_time_outside_the_validated_range(tmp_path):
-    from mtbsim.app.figures.report import write_report
+    from mtbsim.app.results.derived import write_report
 
     low = mtbsim.load_scenario("msr1-wall", **{"simulation.duration": 0.05,
                                                "initial.position": [0.0, 0.0, 0.33e-6]})

@@ -49,8 +49,8 @@ import numpy as np
 from gymnasium import spaces
 
 from mtbsim.app.config.loading import load_scenario
+from mtbsim.app.run.plant import Plant
 from mtbsim.control.guidance import G_CROSS
-from mtbsim.simulate.plant import Plant
 
 __all__ = ["PathFollowEnv", "SteerEnv"]
 

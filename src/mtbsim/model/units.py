@@ -288,3 +288,14 @@ def udunits(unit: str) -> str:
         exponent = sign * int(power or 1)
         out.append(name if exponent == 1 else f"{name}{exponent}")
     return " ".join(out)
+
+
+def metric_unit(name: str) -> str:
+    """The SI unit in a metric's name (``heading_error_rms_rad`` -> ``rad``), in UDUNITS
+    spelling (``rad s-1``) as in ``result.nc``."""
+    base = name.split(".")[0]
+    for suffix, unit in (("_m_s", "m s-1"), ("_rad_s", "rad s-1"), ("_rad", "rad"),
+                         ("_m", "m"), ("_s", "s"), ("_J", "J"), ("_A", "A"), ("_V", "V")):
+        if base.endswith(suffix):
+            return unit
+    return "1"

@@ -269,9 +269,9 @@ def advance(S, n_steps, every, H, m, phase0, spec, spec_end, P, W, A, N, NW, R, 
         Rig constants and state: camera, estimator, guidance, field of view
         (``mtbsim.simulate.rig``).
     out : tuple of ndarray
-        Output rows to fill, in the order of ``simulate.runs.CLOSED_LOOP_SERIES``.
+        Output rows to fill, in the order of ``simulate.series.CLOSED_LOOP_SERIES``.
     rig_out : tuple of ndarray
-        Output rows of ``simulate.runs.RIG_SERIES``.
+        Output rows of ``simulate.series.RIG_SERIES``.
 
     Returns
     -------

@@ -1,56 +1,13 @@
-"""Closed-loop set-up and the paper's metrics."""
+"""The closed loop's metrics (the paper's, and its energy balance); its set-up is
+:func:`mtbsim.simulate.system.compile_system`."""
 
 import numpy as np
-
-from mtbsim.model.arm import make_arm_consts
-from mtbsim.model.field import MAGNET, FieldSpec
-from mtbsim.model.scenario import Scenario
-from mtbsim.model.swimmer import make_consts, make_workspace
-from mtbsim.physics.dh import ppr_inverse_kinematics
-from mtbsim.simulate.closed_loop import _magnet_pose
-from mtbsim.simulate.hydro_cache import hydro_table_for
-from mtbsim.simulate.rig import alignment_rate, make_rig
 
 JOINTS = ("d1", "d2", "theta3")
 
 
-def setup(scenario: Scenario):
-    """Compiled constants, initial joint states and the two magnet field specs."""
-    init = scenario.initial
-    P = make_consts(scenario.swimmer, scenario.fluid, scenario.wall,
-                    hydro_table_for(scenario))
-    W = make_workspace(P)
-    pos = np.array(init.position, float)
-    A = make_arm_consts(scenario.arm, scenario.control, [0.0, 0.0, pos[2]])
-    q0 = np.zeros(3)
-    ppr_inverse_kinematics(A.base, A.table, pos[0], pos[1], init.yaw, q0, np.zeros((4, 4)))
-    joints = np.zeros((3, 3))
-    joints[:, 0] = q0
-    specs = tuple(
-        FieldSpec(kind=MAGNET, times=np.zeros(1), vectors=np.zeros((1, 3)),
-                  rotation=np.zeros(3), centre=np.zeros(3), R_mag=np.eye(3),
-                  dimension=A.dimension, magnetization=A.magnetization,
-                  background=np.array(scenario.field.background, float))
-        for _ in range(2))
-    return P, W, A, joints, specs
-
-
 def _gap_or_none(value: float):
     return float(value) if np.isfinite(value) else None
-
-
-def setup_rig(scenario: Scenario, P, W, A, joints, y0):
-    """Rig constants and state (camera, estimator, guidance) of a closed-loop run.
-
-    The Kalman filter's alignment rate is measured on the compiled swimmer at the
-    start, with the magnet at its initial pose.
-    """
-    k_align = 0.0
-    if scenario.sensing.estimator == "kalman":
-        spec = setup(scenario)[4][0]
-        _magnet_pose(A, joints[:, 0].copy(), np.zeros((4, 4)), spec.centre, spec.R_mag)
-        k_align = alignment_rate(scenario, P, W, A, spec, y0, scenario.initial.tail_phase)
-    return make_rig(scenario, scenario.simulation.dt, k_align)
 
 
 def metrics(acc: np.ndarray) -> dict:

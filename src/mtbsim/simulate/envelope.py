@@ -10,30 +10,43 @@ filament well above its own radius: the range is the same clearance, stated for
 comparison. No wall: every pose.
 """
 
+from typing import NamedTuple
+
 import numpy as np
 
 from mtbsim.physics.hydro.calibrated import GAP_NODES, body_clearances
 
 
-def envelope_of(scenario) -> dict:
-    """The validated range of the scenario's model: ``{"model", "min_clearance_m"}``
-    (``min_clearance_m`` None without a wall)."""
-    sw = scenario.swimmer
-    bound = GAP_NODES[0] * sw.head_semi_minor if scenario.wall.enabled else None
-    return {"model": scenario.hydro.model, "min_clearance_m": bound}
+class Envelope(NamedTuple):
+    """The validated range of a run's model: the model, the wall (on, height, m), the
+    body's geometry for the clearances (m) and the smallest validated clearance
+    ``bound`` (m; None without a wall)."""
+
+    model: str
+    wall: bool
+    z_wall: float
+    geometry: tuple
+    bound: float | None
+
+
+def make_envelope(swimmer, wall, model: str) -> Envelope:
+    """The :class:`Envelope` of the Swimmer and Wall records and the hydro ``model``."""
+    sw = swimmer
+    return Envelope(model=model, wall=bool(wall.enabled), z_wall=wall.height,
+                    geometry=(sw.head_semi_major, sw.head_semi_minor,
+                              sw.helix_radius + sw.filament_radius,
+                              sw.head_semi_major + sw.tail_length),
+                    bound=GAP_NODES[0] * sw.head_semi_minor if wall.enabled else None)
 
 
 class EnvelopeTracker:
     """Counts the output samples whose pose lies outside the validated range."""
 
-    def __init__(self, scenario):
-        sw = scenario.swimmer
-        self.wall = scenario.wall.enabled
-        self.z_wall = scenario.wall.height
-        self.geometry = (sw.head_semi_major, sw.head_semi_minor,
-                         sw.helix_radius + sw.filament_radius,
-                         sw.head_semi_major + sw.tail_length)
-        self.bound = envelope_of(scenario)["min_clearance_m"]
+    def __init__(self, envelope: Envelope):
+        self.wall = envelope.wall
+        self.z_wall = envelope.z_wall
+        self.geometry = envelope.geometry
+        self.bound = envelope.bound
         self.n = 0
         self.outside = 0
         self.min_clearance = np.inf

@@ -283,8 +283,9 @@ class ReferenceNotStepped(HydroTableError):
     """``hydro.model = "reference"`` asked of a time-stepped run."""
 
 
-def hydro_table_for(scenario):
-    """The calibration table a scenario's run needs (None for ``rft``).
+def hydro_table_for(hydro, swimmer):
+    """The calibration table a run of the Hydro and Swimmer records needs (None for
+    ``rft``).
 
     Raises
     ------
@@ -293,12 +294,11 @@ def hydro_table_for(scenario):
         pose (:func:`mtbsim.simulate.hydro_validation.reference_velocity`), 0.1-1 s
         per evaluation, and is not time-stepped.
     """
-    hydro = scenario.hydro
     if hydro.model == "rft":
         return None
     if hydro.model == "reference":
         raise ReferenceNotStepped(
             "hydro.model: 'reference' is evaluated pose by pose (docs/validation.md), "
             "0.1-1 s per evaluation, and is not time-stepped; use 'calibrated'")
-    return load_or_build(geometry_of(scenario.swimmer), hydro.resolution,
+    return load_or_build(geometry_of(swimmer), hydro.resolution,
                          workers=min(2, os.cpu_count() or 1))

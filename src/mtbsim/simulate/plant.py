@@ -1,6 +1,6 @@
 """The closed loop opened where a rig is open: a plant stepped by an external controller.
 
-``Plant(scenario)`` holds the compiled closed loop (swimmer, magnet on the arm, motors,
+``Plant(system)`` holds the compiled closed loop (swimmer, magnet on the arm, motors,
 PWM) with the drives commanded from outside (``control.kind = "python"``): each
 :meth:`Plant.step` writes one command, held for one controller period
 (``control.period``, a whole number of swimmer steps), and advances the compiled
@@ -21,14 +21,13 @@ import numpy as np
 
 from mtbsim.control.commands import CTRL_DRIVE, CommandError, command_shape_error
 from mtbsim.control.reference import reference_eval
-from mtbsim.model.arm_params import TIME_REFERENCES
-from mtbsim.model.scenario import Scenario
+from mtbsim.model.swimmer import make_workspace
 from mtbsim.physics.dh import ppr_ik_apply
 from mtbsim.simulate import closed_loop, closed_loop_sim
-from mtbsim.simulate.orientation import quaternion_from_ypr
 from mtbsim.simulate.rig import rig_heading, rig_metrics
-from mtbsim.simulate.runs import CLOSED_LOOP_SERIES, RIG_SERIES, make_buffers
-from mtbsim.simulate.thermal import make_noise
+from mtbsim.simulate.series import CLOSED_LOOP_SERIES, RIG_SERIES, make_buffers
+from mtbsim.simulate.system import System, magnet_specs, reseeded, rig_state
+from mtbsim.simulate.thermal import noise_work
 
 SERIES = CLOSED_LOOP_SERIES + RIG_SERIES
 """The output series of a plant (those of a closed-loop run)."""
@@ -52,39 +51,39 @@ class Plant:
 
     Parameters
     ----------
-    scenario : Scenario
-        A closed-loop scenario; its ``control.kind`` is taken as "python" (the paper's
-        gains still set the inner loops of the "magnet" command level).
+    system : System
+        A closed-loop scenario with ``control.kind = "python"``, compiled
+        (:func:`~mtbsim.simulate.system.compile_system`; :class:`mtbsim.Plant` takes a
+        scenario or a preset). The paper's gains still set the inner loops of the
+        "magnet" command level.
     record : bool
         Keep the output rows of every period (:meth:`chunk`), as ``mtbsim run`` does.
 
     Examples
     --------
-    >>> plant = Plant(load_scenario("paper-i", **{"control.command": "magnet"}))
+    >>> plant = mtbsim.Plant("paper-i", **{"control.command": "magnet"})
     >>> obs = plant.reset()
     >>> while not plant.done:
     ...     obs, info = plant.step([obs["swimmer_position"][0],
     ...                             obs["swimmer_position"][1], obs["heading_reference"]])
     """
 
-    def __init__(self, scenario: Scenario, record: bool = False):
-        if scenario.mode != "closed-loop":
+    def __init__(self, system: System, record: bool = False):
+        if system.mode != "closed-loop":
             raise ValueError("mode: a plant needs a closed-loop scenario")
-        control = scenario.control
-        if control.kind != "python":
-            control = control.model_copy(update={"kind": "python"})
-            scenario = scenario.model_copy(update={"control": control})
-        self.scenario = scenario
-        sim = scenario.simulation
-        self.dt = sim.dt
-        self.period = control.period
-        self.steps_per_period = round(control.period / sim.dt)
-        self.n_steps = max(1, round(sim.duration / sim.dt))
-        self.every = max(1, round(sim.output_interval / sim.dt))
-        self.level = control.command
+        if system.control_kind != "python":
+            raise ValueError("control.kind: a plant's drives are commanded from outside "
+                             "(compile the scenario with control.kind = 'python')")
+        self.system = system
+        self.dt = system.dt
+        self.period = system.period
+        self.steps_per_period = round(system.period / system.dt)
+        self.n_steps = system.n_steps
+        self.every = system.every
+        self.level = system.command
         self.record = record
-        self._m = round(sim.dt / control.sample_time)
-        self._phase0 = scenario.initial.tail_phase
+        self._m = system.control_substeps
+        self._phase0 = system.tail_phase0
         self._rows = self.steps_per_period // self.every + 2
         self.S = None
         self._entry = None
@@ -92,21 +91,17 @@ class Plant:
     # -- life cycle ---------------------------------------------------------------
     def reset(self, seed: int | None = None) -> dict:
         """Start the run again from the scenario's initial state; returns the first
-        observation. ``seed`` is accepted for the API of stochastic plants and
-        recorded; the dynamics without noise do not use it."""
-        self.seed = self.scenario.simulation.seed if seed is None else int(seed)
-        init = self.scenario.initial
-        y0 = np.concatenate([np.array(init.position, float),
-                             quaternion_from_ypr(init.yaw, init.pitch, init.roll)])
-        self.P, self.W, self.A, joints0, (self.spec, self.spec_end) = \
-            closed_loop_sim.setup(self.scenario)
-        if seed is not None and seed != self.scenario.simulation.seed:
-            sim = self.scenario.simulation.model_copy(update={"seed": self.seed})
-            self.scenario = self.scenario.model_copy(update={"simulation": sim})
-        self.N, self.NW = make_noise(self.scenario, self.P)
-        self.R, self.RS = closed_loop_sim.setup_rig(self.scenario, self.P, self.W, self.A,
-                                                    joints0, y0)
-        self.S = closed_loop.init_state(y0, joints0)
+        observation. ``seed`` replaces the seed of the thermal noise and the camera
+        (and is recorded); the dynamics without noise do not use it."""
+        if seed is not None and int(seed) != self.system.seed:
+            self.system = reseeded(self.system, seed)
+        system = self.system
+        self.seed = system.seed
+        self.P, self.W, self.A = system.swimmer, make_workspace(system.swimmer), system.arm
+        self.spec, self.spec_end = magnet_specs(system)
+        self.N, self.NW = system.noise, noise_work(system.swimmer)
+        self.R, self.RS = system.rig, rig_state(system)
+        self.S = closed_loop.init_state(system.y0, system.joints0)
         self.clipped = 0
         self.periods = 0
         self._out = make_buffers(SERIES, self._rows)
@@ -224,7 +219,7 @@ class Plant:
 
     def _reference(self) -> float:
         """The heading reference now: of time, or the guidance's on the estimate."""
-        if isinstance(self.scenario.control.reference, TIME_REFERENCES):
+        if self.system.time_reference:
             A = self.A
             return float(reference_eval(A.ref_kind, A.ref_params, self.time))
         pose = self.RS.pose
@@ -241,7 +236,9 @@ class Plant:
         """The closed loop's metrics so far, with the count of clipped commands."""
         S = self.S
         S.acc[19] = S.step[0] * self.dt
-        m = {**closed_loop_sim.metrics(S.acc), **rig_metrics(self.scenario, self.R, self.RS)}
+        m = {**closed_loop_sim.metrics(S.acc),
+             **rig_metrics(self.R, self.RS, self.system.thermal, self.seed,
+                           self.system.estimator)}
         m["clipped_commands"] = self.clipped
         m["controller_periods"] = self.periods
         return m

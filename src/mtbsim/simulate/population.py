@@ -182,11 +182,12 @@ def run_population(cells: Cells, n_steps: int, every: int, dt: float, P, N, fiel
     return Tracks(pos, axis, yaws, rows)
 
 
-def closed_loop_joints(scenario, P, N, y0, phase0: float):
+def closed_loop_joints(system, N, y0, phase0: float):
     """The closed loop of the tracked cell: its joint trajectory and metrics.
 
-    ``scenario`` is the population's, with ``initial`` set to the tracked cell's start
-    (the magnet starts above it) and ``P``, ``N`` that cell's constants and noise. The
+    ``system`` is the population's scenario compiled with ``initial`` set to the
+    tracked cell's start (the magnet starts above it) and that cell's swimmer constants
+    (:func:`mtbsim.simulate.system.compile_system`); ``N`` the cell's noise. The
     loop (``simulate.closed_loop.advance``, with its camera, estimator and guidance)
     runs on that cell alone; the joint values at every swimmer step then drive the
     magnet for all cells (:func:`advance_cell`), so the tracked cell's track is the
@@ -204,20 +205,20 @@ def closed_loop_joints(scenario, P, N, y0, phase0: float):
     """
     from mtbsim.simulate import closed_loop, closed_loop_sim
     from mtbsim.simulate.rig import rig_metrics
-    from mtbsim.simulate.runs import CLOSED_LOOP_SERIES, RIG_SERIES, make_buffers, step_counts
+    from mtbsim.simulate.series import CLOSED_LOOP_SERIES, RIG_SERIES, make_buffers
+    from mtbsim.simulate.system import magnet_specs, rig_state
 
-    sim = scenario.simulation
-    n_steps = step_counts(sim.duration, sim.dt, sim.output_interval)[0]
-    _, _, A, joints0, specs = closed_loop_sim.setup(scenario)
+    n_steps, P, A = system.n_steps, system.swimmer, system.arm
+    specs = magnet_specs(system)
     W = make_workspace(P)
     Ni, NWi = _cell_noise(N, P, N.seed)
-    S = closed_loop.init_state(y0, joints0)
-    m = round(sim.dt / scenario.control.sample_time)
-    R, RS = closed_loop_sim.setup_rig(scenario, P, W, A, joints0, y0)
+    S = closed_loop.init_state(y0, system.joints0)
+    R, RS = system.rig, rig_state(system)
     out = make_buffers(CLOSED_LOOP_SERIES + RIG_SERIES, n_steps + 1)
     n_cl = len(CLOSED_LOOP_SERIES)
-    rows, _ = closed_loop.advance(S, n_steps, 1, sim.dt, m, phase0, *specs, P, W, A, Ni, NWi,
-                                  R, RS, out[:n_cl], out[n_cl:])
+    rows, _ = closed_loop.advance(S, n_steps, 1, system.dt, system.control_substeps, phase0,
+                                  *specs, P, W, A, Ni, NWi, R, RS, out[:n_cl], out[n_cl:])
     joints = out[[s.name for s in CLOSED_LOOP_SERIES].index("joint_position")][:rows].copy()
-    metrics = {**closed_loop_sim.metrics(S.acc), **rig_metrics(scenario, R, RS)}
+    metrics = {**closed_loop_sim.metrics(S.acc),
+               **rig_metrics(R, RS, system.thermal, system.seed, system.estimator)}
     return (*specs, A, joints), metrics, rows - 1

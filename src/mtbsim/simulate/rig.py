@@ -1,6 +1,6 @@
 """The rig in the closed loop: camera, estimator, field of view and guidance.
 
-``make_rig`` packs the scenario's ``sensing`` and path/target reference into
+``make_rig`` packs the ``sensing`` record and the path/target reference into
 :class:`Rig` and its explicit state :class:`RigState`; the compiled helpers are called
 by :func:`mtbsim.simulate.closed_loop.advance`: ``rig_pose`` gives the pose the
 controllers read (sampled at the swimmer step), ``rig_heading`` the guidance heading reference,
@@ -29,7 +29,6 @@ from mtbsim.control.guidance import (
     target_heading,
 )
 from mtbsim.model.guidance_params import PathReference, TargetReference, path_polyline
-from mtbsim.model.scenario import Scenario
 from mtbsim.simulate.orientation import quaternion_from_ypr
 from mtbsim.simulate.swimmer_step import swimmer_rhs
 
@@ -79,13 +78,13 @@ class RigState(NamedTuple):
     tmp: np.ndarray
 
 
-def alignment_rate(scenario: Scenario, P, W, A, spec, y0, phase0) -> float:
+def alignment_rate(initial, P, W, A, spec, y0, phase0) -> float:
     """Rate 1/tau (1/s) at which the cell's yaw relaxes to the magnet's at the start.
 
     A central difference of the yaw rate in the cell's yaw (magnet fixed), evaluated
     with the compiled swimmer (the Kalman filter's heading model).
     """
-    init = scenario.initial
+    init = initial
     rates = []
     B, G, v, dy = np.zeros(3), np.zeros((3, 3)), np.zeros(6), np.zeros(7)
     d = 1e-3
@@ -98,20 +97,21 @@ def alignment_rate(scenario: Scenario, P, W, A, spec, y0, phase0) -> float:
     return max(k, 0.0)
 
 
-def make_rig(scenario: Scenario, h: float, k_align: float):
-    """Rig constants and state; ``h`` the camera's sampling step (s; the closed loop
-    uses the swimmer step), ``k_align`` the alignment rate (1/s)."""
-    sen = scenario.sensing
-    init = scenario.initial
+def make_rig(sensing, reference, initial, seed: int, h: float, k_align: float):
+    """Rig constants and initial state from the Sensing record, the heading reference
+    and the Initial record; ``seed`` the camera's, ``h`` its sampling step (s; the
+    closed loop uses the swimmer step), ``k_align`` the alignment rate (1/s)."""
+    sen = sensing
+    init = initial
     x0, y0 = init.position[0], init.position[1]
     kind = ESTIMATORS[sen.estimator]
     C = Camera(kind=kind, h=h, frame_period=1.0 / sen.frame_rate, exposure=sen.exposure,
                latency=sen.latency, sigma_p=sen.position_noise,
                sigma_th=sen.orientation_noise, q_a=sen.kalman_acceleration_psd,
                q_th=sen.kalman_heading_psd, decay=float(np.exp(-k_align * h)),
-               seed=np.uint64(scenario.simulation.seed % 2**64))
+               seed=np.uint64(seed % 2**64))
     cam = camera_init(C, x0, y0, init.yaw, sigma_v0=30e-6)
-    ref = scenario.control.reference
+    ref = reference
     points, arc, target = np.zeros((2, 2)), np.array([0.0, 1.0]), np.zeros(2)
     guide, look, arrival = GUIDE_TIME, 1.0, 1.0
     if isinstance(ref, PathReference):
@@ -194,15 +194,15 @@ def rig_monitor(R, S, t, x, y, yaw):
     return True
 
 
-def rig_metrics(scenario: Scenario, R: Rig, S: RigState) -> dict:
+def rig_metrics(R: Rig, S: RigState, thermal: bool, seed: int, estimator: str) -> dict:
     """Metrics of the camera, the estimator and the guidance (SI units in the names);
-    none when the rig is off (no noise, the truth, no field of view, a time reference)."""
+    none when the rig is off (no noise, the truth, no field of view, a time reference).
+    ``thermal``, ``seed`` and ``estimator`` are reported with them."""
     acc = S.acc
-    if not (R.camera_on or R.fov_on or R.guide != GUIDE_TIME or scenario.noise.thermal):
+    if not (R.camera_on or R.fov_on or R.guide != GUIDE_TIME or thermal):
         return {}  # today's loop: today's metrics
-    out = {"status": "lost" if acc[4] else "ok", "seed": scenario.simulation.seed,
-           "thermal_noise": scenario.noise.thermal,
-           "estimator": scenario.sensing.estimator}
+    out = {"status": "lost" if acc[4] else "ok", "seed": seed, "thermal_noise": thermal,
+           "estimator": estimator}
     if acc[4]:
         out["lost_time_s"] = float(acc[5])
         out["message"] = (f"the cell left the field of view at t = {acc[5]:.6g} s; the "

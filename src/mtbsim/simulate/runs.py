@@ -1,115 +1,31 @@
 """A simulation advanced chunk by chunk: named, unit-tagged series and metrics.
 
-``Run(scenario)`` sets up the compiled constants and the explicit state;
+``Run(system)`` (a scenario compiled by :func:`mtbsim.simulate.system.compile_system`)
+sets up the explicit state;
 ``Run.chunks()`` yields the output rows as they are produced (so a long run need not
 be held in memory); ``Run.metrics()`` gives the scalar summaries at the end.
 """
 
 from collections.abc import Iterator
-from typing import NamedTuple
 
 import numpy as np
 
-from mtbsim.model.field import make_field_spec
-from mtbsim.model.scenario import Scenario
-from mtbsim.model.swimmer import make_consts, make_workspace
+from mtbsim.model.swimmer import make_workspace
 from mtbsim.simulate import closed_loop, closed_loop_sim, swimmer_run
 from mtbsim.simulate.envelope import EnvelopeTracker
-from mtbsim.simulate.hydro_cache import HydroTableError, hydro_table_for
-from mtbsim.simulate.orientation import quaternion_from_ypr
+from mtbsim.simulate.errors import SimulationError
 from mtbsim.simulate.rig import rig_metrics
-from mtbsim.simulate.thermal import make_noise
-
-
-class SimulationError(RuntimeError):
-    """A run whose state stopped being finite (a step too large for the parameters),
-    whose energy balance does not close, or whose Python controller raised."""
-
+from mtbsim.simulate.series import (
+    CLOSED_LOOP_SERIES,
+    RIG_SERIES,
+    SWIMMER_SERIES,
+    make_buffers,
+)
+from mtbsim.simulate.system import System, magnet_specs, rig_state
+from mtbsim.simulate.thermal import noise_work
 
 ENERGY_BALANCE_TOLERANCE = 1e-6
 """Largest relative energy-balance error a closed-loop run may end with."""
-
-
-class Series(NamedTuple):
-    """One output time series: name, extra dimensions, dtype, units, description.
-
-    ``units`` is a UDUNITS string, or a tuple of them, one per label of the last
-    dimension, for a series whose columns differ in units (stored as one variable per
-    column, see :mod:`mtbsim.app.results.netcdf`).
-    """
-
-    name: str
-    dims: tuple[str, ...]
-    dtype: type
-    units: str | tuple[str, ...]
-    long_name: str
-
-
-COORDS = {"xyz": ["x", "y", "z"], "wxyz": ["w", "x", "y", "z"],
-          "joint": ["d1", "d2", "theta3"], "xy": ["x", "y"]}
-"""Labels of the non-time dimensions."""
-
-_SIZES = {"xyz": 3, "wxyz": 4, "joint": 3, "xy": 2}
-
-TIME = Series("time", (), float, "s", "simulated time")
-_POS = Series("swimmer_position", ("xyz",), float, "m", "head centre, lab frame")
-_QUAT = Series("swimmer_orientation", ("wxyz",), float, "1",
-               "body-to-lab unit quaternion [w, x, y, z]")
-_YAW = Series("swimmer_yaw", (), float, "rad", "yaw of the body axis, unwrapped")
-_FIELD = Series("field_at_swimmer", ("xyz",), float, "T",
-                "magnetic flux density at the head centre")
-_GAP = Series("wall_gap", (), float, "m", "smallest body-wall distance (inf: no wall)")
-
-SWIMMER_SERIES = (
-    TIME, _POS, _QUAT, _YAW, _FIELD,
-    Series("swimmer_velocity", ("xyz",), float, "m s-1", "head-centre velocity, lab frame"),
-    Series("swimmer_angular_velocity", ("xyz",), float, "rad s-1",
-           "body angular velocity, lab frame"),
-    _GAP,
-    Series("contact_points", (), np.int64, "1", "number of penetrating samples"),
-)
-"""Series of a swimmer-alone run, in the order the kernel fills them."""
-
-CLOSED_LOOP_SERIES = (
-    TIME, _POS, _QUAT, _YAW,
-    Series("heading_reference", (), float, "rad", "heading reference theta_ref(t)"),
-    _FIELD,
-    Series("joint_position", ("joint",), float, ("m", "m", "rad"),
-           "joint coordinate"),
-    Series("joint_velocity", ("joint",), float,
-           ("m s-1", "m s-1", "rad s-1"), "joint velocity"),
-    Series("motor_current", ("joint",), float, "A", "motor winding currents"),
-    Series("motor_voltage", ("joint",), float, "V",
-           "terminal voltage (switched) averaged over the output interval ending at the "
-           "sample (0 at t = 0)"),
-    Series("pwm_duty", ("joint",), float, "1",
-           "signed PWM duty command sgn(tau) chi of the last control step (eq. 17), "
-           "sampled"),
-    Series("magnet_position", ("xyz",), float, "m", "magnet centre, lab frame"),
-    Series("magnet_yaw", (), float, "rad", "magnet heading theta3"),
-    Series("control_output", ("joint",), float, "1",
-           "controller output tau (eqs. 13-16) of the last control step, sampled"),
-    _GAP,
-)
-"""Series of a closed-loop run, in the order the kernel fills them."""
-
-RIG_SERIES = (
-    Series("estimated_position", ("xy",), float, "m",
-           "horizontal head position the controllers read (the estimate)"),
-    Series("estimated_yaw", (), float, "rad",
-           "heading the controllers read (the estimate), unwrapped"),
-)
-"""Series of the rig (camera and estimator) appended to a closed-loop run's."""
-
-
-def step_counts(duration: float, dt: float, interval: float) -> tuple[int, int]:
-    """Number of steps and output decimation for a run (whole steps)."""
-    return max(1, round(duration / dt)), max(1, round(interval / dt))
-
-
-def make_buffers(series, rows):
-    """Zeroed output arrays for ``rows`` rows of each series."""
-    return tuple(np.zeros((rows, *(_SIZES[d] for d in s.dims)), s.dtype) for s in series)
 
 
 class _SwimmerMetrics:
@@ -160,13 +76,17 @@ class _SwimmerMetrics:
 
 
 class Run:
-    """One simulation of a scenario, advanced chunk by chunk.
+    """One simulation of a compiled scenario, advanced chunk by chunk.
 
     Parameters
     ----------
-    scenario : Scenario
+    system : System
+        The scenario compiled (:func:`mtbsim.simulate.system.compile_system`).
     chunk_rows : int
         Output rows per chunk (the memory held by the run is about this many rows).
+    controller : object, optional
+        For ``control.kind = "python"``: the controller (``reset()``,
+        ``__call__(obs) -> command``).
 
     Attributes
     ----------
@@ -174,53 +94,42 @@ class Run:
         The explicit state, advanced in place by ``chunks``.
     """
 
-    def __init__(self, scenario: Scenario, chunk_rows: int = 8192, controller=None):
-        try:
-            self._setup(scenario, chunk_rows, controller)
-        except HydroTableError as exc:
-            raise SimulationError(str(exc)) from None
-
-    def _setup(self, scenario: Scenario, chunk_rows: int, controller) -> None:
-        self.scenario = scenario
+    def __init__(self, system: System, chunk_rows: int = 8192, controller=None):
+        self.system = system
         self.chunk_rows = chunk_rows
-        sim = scenario.simulation
-        self.n_steps, self.every = step_counts(sim.duration, sim.dt, sim.output_interval)
+        self.n_steps, self.every = system.n_steps, system.every
         self.n_rows = self.n_steps // self.every + 1
-        init = scenario.initial
-        y0 = np.concatenate([np.array(init.position, float),
-                             quaternion_from_ypr(init.yaw, init.pitch, init.roll)])
-        if scenario.mode == "closed-loop" and scenario.control.kind == "python":
+        y0, dt, phase0 = system.y0, system.dt, system.tail_phase0
+        P = system.swimmer
+        if system.mode == "closed-loop" and system.control_kind == "python":
             self.series = CLOSED_LOOP_SERIES + RIG_SERIES
             self._controlled_by(controller)
-        elif scenario.mode == "closed-loop":
+        elif system.mode == "closed-loop":
             self.series = CLOSED_LOOP_SERIES + RIG_SERIES
-            P, W, A, joints0, specs = closed_loop_sim.setup(scenario)
-            self.state = state = closed_loop.init_state(y0, joints0)
-            m = round(sim.dt / scenario.control.sample_time)
-            N, NW = make_noise(scenario, P)
-            R, RS = closed_loop_sim.setup_rig(scenario, P, W, A, joints0, y0)
+            W, A = make_workspace(P), system.arm
+            self.state = state = closed_loop.init_state(y0, system.joints0)
+            N, NW = system.noise, noise_work(P)
+            R, RS = system.rig, rig_state(system)
             self.rig_state = RS
-            args = (self.n_steps, self.every, sim.dt, m, init.tail_phase, *specs, P, W, A,
-                    N, NW, R, RS)
+            args = (self.n_steps, self.every, dt, system.control_substeps, phase0,
+                    *magnet_specs(system), P, W, A, N, NW, R, RS)
             n_cl = len(CLOSED_LOOP_SERIES)
             self._advance = lambda out: closed_loop.advance(state, *args, out[:n_cl],
                                                             out[n_cl:])
             self._metrics = lambda: {**closed_loop_sim.metrics(state.acc),
-                                     **rig_metrics(scenario, R, RS)}
+                                     **rig_metrics(R, RS, system.thermal, system.seed,
+                                                   system.estimator)}
         else:
             self.series = SWIMMER_SERIES
-            P = make_consts(scenario.swimmer, scenario.fluid, scenario.wall,
-                            hydro_table_for(scenario))
             W = make_workspace(P)
-            spec = make_field_spec(scenario.field)
             self.state = state = swimmer_run.init_state(y0)
-            N, NW = make_noise(scenario, P)
-            args = (self.n_steps, self.every, sim.dt, init.tail_phase, spec, P, W, N, NW)
+            N, NW = system.noise, noise_work(P)
+            args = (self.n_steps, self.every, dt, phase0, system.field, P, W, N, NW)
             self._advance = lambda out: swimmer_run.advance(state, *args, out)
             summary = _SwimmerMetrics()
             self._summary = summary
             self._metrics = summary.result
-        self._envelope = EnvelopeTracker(scenario)
+        self._envelope = EnvelopeTracker(system.envelope)
         self._done = False
 
     def _controlled_by(self, controller) -> None:
@@ -230,9 +139,9 @@ class Run:
 
         if controller is None:
             raise ValueError("control.kind = 'python' needs a controller object")
-        plant = Plant(self.scenario, record=True)
+        plant = Plant(self.system, record=True)
         obs = plant.reset()
-        spec = self.scenario.control.controller or type(controller).__name__
+        spec = self.system.controller or type(controller).__name__
 
         def call(name, method, *args):
             try:
@@ -280,10 +189,10 @@ class Run:
                 t_bad = chunk["time"][np.argmin(finite)]
                 raise SimulationError(
                     f"the swimmer's state became non-finite at t = {t_bad:.6g} s: reduce "
-                    f"simulation.dt (now {self.scenario.simulation.dt:g} s) or check the "
+                    f"simulation.dt (now {self.system.dt:g} s) or check the "
                     "parameters")
             self._envelope.update(chunk)
-            if self.scenario.mode == "swimmer":
+            if self.system.mode == "swimmer":
                 self._summary.update(chunk)
             elif self._done:
                 self._check_energy_balance()

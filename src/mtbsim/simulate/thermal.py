@@ -48,15 +48,17 @@ class NoiseWork(NamedTuple):
     W: tuple
 
 
-def make_noise(scenario, P):
-    """Noise constants and scratch for a scenario and its swimmer constants ``P``."""
-    N = NoiseConsts(enabled=bool(scenario.noise.thermal),
-                    kT=BOLTZMANN * scenario.fluid.temperature,
-                    seed=np.uint64(scenario.simulation.seed % 2**64),
-                    delta=RFD_DELTA, length=P.b)
-    work = NoiseWork(L0=np.zeros((6, 6)), L1=np.zeros((6, 6)), vec=np.zeros((6, 6)),
+def make_noise(enabled: bool, temperature: float, seed: int, P) -> NoiseConsts:
+    """Noise constants: on or off, at ``temperature`` (K), keyed by ``seed``, the length
+    scale of the swimmer constants ``P``."""
+    return NoiseConsts(enabled=bool(enabled), kT=BOLTZMANN * temperature,
+                       seed=np.uint64(seed % 2**64), delta=RFD_DELTA, length=P.b)
+
+
+def noise_work(P) -> NoiseWork:
+    """Scratch of the thermal increment for the swimmer constants ``P``."""
+    return NoiseWork(L0=np.zeros((6, 6)), L1=np.zeros((6, 6)), vec=np.zeros((6, 6)),
                      yt=np.zeros(7), W=make_workspace(P))
-    return N, work
 
 
 @njit(cache=True, error_model="numpy")

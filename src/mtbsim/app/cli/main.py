@@ -346,7 +346,7 @@ LONG_RUN_S = 60.0
 
 def _announce_long_runs(scenarios) -> None:
     from mtbsim.app.run.api import expected_wall_time
-    from mtbsim.simulate.runs import step_counts
+    from mtbsim.simulate.series import step_counts
 
     for scenario in scenarios:
         sim = scenario.simulation
@@ -650,7 +650,7 @@ def _command(args, stop) -> int:
         _check_csv_target(args.out, args.force)
         _sweep(args)
     elif args.command == "plot":
-        from mtbsim.app.figures.plots import plot_saved
+        from mtbsim.app.results.derived import plot_saved
 
         files = plot_saved(args.directory, args.out, fmt=args.format, dpi=args.dpi,
                            inset=args.inset, force=args.force)
@@ -660,12 +660,12 @@ def _command(args, stop) -> int:
 
         print(export(args.directory, args.to, args.out, force=args.force))
     elif args.command == "animate":
-        from mtbsim.app.figures.animate import animate
+        from mtbsim.app.results.derived import animate
 
         print(animate(args.directory, args.out, speed=args.speed, fps=args.fps,
                       force=args.force))
     elif args.command == "report":
-        from mtbsim.app.figures.report import write_report
+        from mtbsim.app.results.derived import write_report
 
         print(write_report(args.directory, args.out, force=args.force))
     elif args.command in STUDY_COMMANDS:

@@ -14,6 +14,7 @@ from pathlib import Path
 import tomli_w
 from pydantic import BaseModel, ValidationError
 
+from mtbsim.app.config.errors import ConfigError
 from mtbsim.model.arm_params import GAIN_SETS, Gains
 from mtbsim.model.scenario import Scenario
 from mtbsim.model.species import SPECIES
@@ -21,10 +22,6 @@ from mtbsim.model.species import SPECIES
 SPECIES_VALUES = "species_values"
 """Sub-table of ``[swimmer]`` in a resolved file: the named species' values, checked
 against the species when the file is loaded again."""
-
-
-class ConfigError(ValueError):
-    """A scenario that cannot be loaded; the message names the key and the problem."""
 
 
 def preset_names() -> list[str]:
@@ -230,7 +227,7 @@ def build_scenario(tree: dict) -> Scenario:
     except ValidationError as exc:
         raise ConfigError(_message(exc)) from None
     if scenario.population is not None:
-        from mtbsim.app.run.population import check_population
+        from mtbsim.app.config.population import check_population
 
         check_population(scenario)
     return scenario

@@ -21,10 +21,6 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.patches import Ellipse, Polygon
 
-from mtbsim.app.config.extras import require
-from mtbsim.app.config.loading import ConfigError
-from mtbsim.app.results.saved import atomic, load_result, output_path
-
 UM, MM = 1e6, 1e3
 SIZE = (10.24, 5.76)
 """Figure size, in: 1024 x 576 pixels at 100 dpi (multiples of 16 for H.264)."""
@@ -258,24 +254,3 @@ def write_frames(scene, path: Path, speed: float = 1.0, fps: int = 25) -> int:
         writer.send(scene.draw(t))
     writer.close()
     return len(times)
-
-
-def animate(directory, out=None, speed: float = 1.0, fps: int = 25,
-            force: bool = False) -> str:
-    """Render the animation of the result folder ``directory`` (``mtbsim animate``)."""
-    if not speed > 0 or fps < 1:
-        raise ConfigError("--speed must be positive and --fps at least 1")
-    path = output_path(out, Path(directory) / "animation.mp4", (".mp4", ".gif"), force)
-    if path.suffix.lower() == ".mp4":
-        require("animate", "mtbsim animate to .mp4 (a .gif needs no extra)")
-    if (Path(directory) / "tracks.parquet").is_file():  # a population
-        from mtbsim.app.results.population_io import PopulationScene
-
-        scene = PopulationScene(Path(directory))
-        with atomic(path) as tmp:
-            frames = write_frames(scene, tmp, speed=speed, fps=fps)
-        return f"{frames} frames ({frames / fps:.3g} s at {fps} fps) -> {path}"
-    result = load_result(directory)
-    with atomic(path) as tmp:
-        frames = render(result, tmp, speed=speed, fps=fps)
-    return f"{frames} frames ({frames / fps:.3g} s at {fps} fps) -> {path}"

@@ -12,8 +12,6 @@ import html
 import tempfile
 from pathlib import Path
 
-from mtbsim.app.results.saved import atomic, load_result, output_path
-
 FIGURES = ("tracking_xy", "heading", "errors", "rig_topview", "rig_errors", "trajectory",
            "yaw", "speed", "wall_gap")
 """Figures in the order the report shows them (those a run has)."""
@@ -68,7 +66,7 @@ def metric_label(key: str) -> str:
     """A metric's key in words with its unit: ``position_error_max_m.x`` ->
     ``position error max, x (m)`` (the unit from the key, as the study tables read
     it)."""
-    from mtbsim.app.studies.store import metric_unit
+    from mtbsim.model.units import metric_unit
 
     base, _, part = key.partition(".")
     unit = metric_unit(key)
@@ -191,15 +189,3 @@ def render_html(result, directory: Path) -> str:
     return (f"<!DOCTYPE html>\n<html lang='en'><head><meta charset='utf-8'>"
             f"<title>mtbsim report: {_e(sc.name)}</title><style>{_STYLE}</style></head>"
             f"<body>\n{body}\n</body></html>\n")
-
-
-def write_report(directory, out=None, force: bool = False) -> Path:
-    """Write the HTML report of the result folder ``directory`` to ``out`` (default:
-    ``directory/report.html``); an existing file is kept unless ``force``."""
-    directory = Path(directory)
-    result = load_result(directory)
-    path = output_path(out, directory / "report.html", (".html", ".htm"), force)
-    text = render_html(result, directory)
-    with atomic(path) as tmp:
-        tmp.write_text(text, encoding="utf-8")
-    return path

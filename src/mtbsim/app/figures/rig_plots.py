@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mtbsim.app.figures.plots import MAX_POINTS, UM, _legend, _line, _save, _subplots, _title
+from mtbsim.app.figures.axes import MAX_POINTS, UM, _legend, _line, _save, _subplots, _title
 from mtbsim.model.guidance_params import PathReference, TargetReference, path_polyline
 
 

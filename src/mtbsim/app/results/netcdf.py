@@ -24,6 +24,7 @@ netcdf package), as well as xarray and h5py:
   run's own (scenario as TOML text, version, seed, provenance).
 """
 
+import json
 from collections.abc import Iterable
 from datetime import UTC, datetime
 from pathlib import Path
@@ -34,7 +35,9 @@ import h5py
 import numpy as np
 
 from mtbsim import __version__
-from mtbsim.simulate.runs import COORDS, TIME, Series
+from mtbsim.app.config.loading import scenario_to_toml
+from mtbsim.model.scenario import Scenario
+from mtbsim.simulate.series import COORDS, TIME, Series
 
 CONVENTIONS = "CF-1.11"
 
@@ -232,3 +235,11 @@ def read_series(path: Path) -> dict[str, np.ndarray]:
     with h5netcdf.File(path, "r") as f:
         return {name: v[...] for name, v in f.variables.items()
                 if v.dimensions[:1] == ("time",)}
+
+
+def dataset_attributes(scenario: Scenario, information: dict) -> dict:
+    """Global attributes that make a result self-describing: version, scenario, seed,
+    mode and the provenance as JSON text (``provenance``)."""
+    return {"mtbsim_version": __version__, "scenario_name": scenario.name,
+            "scenario_toml": scenario_to_toml(scenario), "seed": scenario.simulation.seed,
+            "mode": scenario.mode, "provenance": json.dumps(information)}

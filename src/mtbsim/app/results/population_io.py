@@ -9,12 +9,16 @@ first line (a ``#`` comment, which ``pandas.read_csv(..., comment="#")`` skips).
 ``particle``. ``result.nc``: the tracks with a ``cell`` dimension (CF, SI).
 """
 
+from __future__ import annotations
+
 import json
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from mtbsim.app.run.population import PopulationResult
+if TYPE_CHECKING:  # the run's record, built by app.run.population (which imports no file)
+    from mtbsim.app.run.population import PopulationResult
 
 UM = 1e6
 
@@ -189,7 +193,7 @@ def metrics_figure(r: PopulationResult, path: Path) -> Path:
 
 def write_population(r: PopulationResult, folder: Path, figures: bool = True) -> None:
     """Write every file of a population run into the existing ``folder``."""
-    from mtbsim.app.run.api import dataset_attributes
+    from mtbsim.app.results.netcdf import dataset_attributes
     from mtbsim.app.config.loading import scenario_to_toml
 
     folder = Path(folder)

@@ -275,7 +275,7 @@ class Result:
         The resolved scenario that produced the run.
     provenance : dict
         How and where the run was made: wall time, date, host, versions, git commit
-        (:func:`mtbsim.app.run.api.run_information`); empty when unknown.
+        (:func:`mtbsim.app.run.provenance.run_information`); empty when unknown.
     """
 
     def __init__(self, dataset, metrics: dict, scenario: Scenario,

@@ -1,96 +1,26 @@
 """The public entry points: ``simulate`` one scenario, ``simulate_many`` in parallel."""
 
-import functools
-import json
 import math
 import os
-import platform
-import subprocess
-import sys
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
-from datetime import UTC, datetime
-from importlib import metadata
 from pathlib import Path
 
 import h5netcdf
 import numpy as np
 
-from mtbsim import __version__
-from mtbsim.app.config.loading import load_scenario, scenario_to_toml
-from mtbsim.app.results.netcdf import dataset_from_chunks, stream_to_netcdf
+from mtbsim.app.config.loading import load_scenario
+from mtbsim.app.results.netcdf import dataset_attributes, dataset_from_chunks, stream_to_netcdf
 from mtbsim.app.results.result import Result
 from mtbsim.app.run.controllers import load_controller
 from mtbsim.app.run.kernels import ensure_compiled
+from mtbsim.app.run.metrics import _first_steps, _is_step, _metrics_only
+from mtbsim.app.run.provenance import run_information
 from mtbsim.app.run.step_response import heading_step_metrics
 from mtbsim.model.scenario import Scenario
-from mtbsim.simulate.runs import (
-    CLOSED_LOOP_SERIES,
-    COORDS,
-    SWIMMER_SERIES,
-    Run,
-    step_counts,
-)
-
-DEPENDENCIES = ("numpy", "numba", "llvmlite", "xarray", "h5netcdf", "h5py", "pydantic",
-                "matplotlib", "tomli-w")
-"""Packages whose versions the provenance records."""
-
-
-def _git_commit() -> str | None:
-    """Commit of the source tree when mtbsim runs from a git checkout (``-dirty`` when
-    tracked files differ from it); None otherwise."""
-    package = Path(__file__).resolve().parents[1]
-
-    def git(*args) -> str:
-        # no optional locks: a run must never hold the index lock of the user's checkout
-        env = {**os.environ, "GIT_OPTIONAL_LOCKS": "0"}
-        return subprocess.run(["git", "-C", str(package), *args], capture_output=True,
-                              text=True, timeout=10, check=True, env=env).stdout.strip()
-
-    try:
-        top, commit = git("rev-parse", "--show-toplevel", "HEAD").split()
-        if Path(top).resolve() / "src" / "mtbsim" != package:
-            return None  # an installed copy inside some other repository
-        dirty = git("status", "--porcelain", "--untracked-files=no")
-    except (OSError, ValueError, subprocess.SubprocessError):
-        return None
-    return commit + ("-dirty" if dirty else "")
-
-
-@functools.cache
-def _installation() -> tuple:
-    """The facts of this process that do not change while it runs (its code was
-    imported once): host, platform, versions, git commit; looked up once (~30 ms)."""
-    versions = {}
-    for name in DEPENDENCIES:
-        try:
-            versions[name] = metadata.version(name)
-        except metadata.PackageNotFoundError:
-            continue
-    return (("host", platform.node()), ("platform", platform.platform()),
-            ("python", platform.python_version()), ("mtbsim_version", __version__),
-            ("git_commit", _git_commit()), ("dependencies", tuple(versions.items())))
-
-
-def run_information() -> dict:
-    """Provenance of a run about to start: date (UTC), command line, host, platform,
-    the versions of Python, mtbsim and its dependencies, and the git commit of the
-    sources when there is one. :func:`simulate` adds ``compile_s`` and
-    ``wall_time_s``."""
-    information = {"date_utc": datetime.now(UTC).isoformat(timespec="seconds"),
-                   "command": list(sys.argv), **dict(_installation())}
-    information["dependencies"] = dict(information["dependencies"])
-    return information
-
-
-def dataset_attributes(scenario: Scenario, information: dict) -> dict:
-    """Global attributes that make a result self-describing: version, scenario, seed,
-    mode and the provenance as JSON text (``provenance``)."""
-    return {"mtbsim_version": __version__, "scenario_name": scenario.name,
-            "scenario_toml": scenario_to_toml(scenario), "seed": scenario.simulation.seed,
-            "mode": scenario.mode, "provenance": json.dumps(information)}
-
+from mtbsim.simulate.runs import Run
+from mtbsim.simulate.series import CLOSED_LOOP_SERIES, COORDS, SWIMMER_SERIES, step_counts
+from mtbsim.simulate.system import compile_system
 
 POPULATION_ROW_BYTES = 200
 """Bytes on disk per cell and output row of a population (netCDF 56, Parquet ~50,
@@ -167,7 +97,7 @@ def simulate(scenario: Scenario | str | Path, stream_to: str | Path | None = Non
     if scenario.mode == "closed-loop" and scenario.control.kind == "python":
         controller = controller or load_controller(scenario)
     rows = {} if progress is None else {"chunk_rows": PROGRESS_ROWS}
-    run = Run(scenario, controller=controller, **rows)
+    run = Run(compile_system(scenario), controller=controller, **rows)
     chunks = run.chunks() if progress is None else _reporting(run.chunks(), progress)
     attrs = dataset_attributes(scenario, information)
     if stream_to is None:
@@ -191,46 +121,6 @@ def simulate(scenario: Scenario | str | Path, stream_to: str | Path | None = Non
     else:
         dataset.attrs["wall_time_s"] = information["wall_time_s"]
     return result
-
-
-_STEP_SERIES = ("time", "heading_reference", "swimmer_yaw")
-"""What the step-response metrics read."""
-
-
-def _is_step(scenario: Scenario) -> bool:
-    return scenario.control is not None and scenario.control.reference.kind == "step"
-
-
-def _metrics_only(scenario: Scenario) -> dict:
-    if scenario.population is not None:  # one thread: studies run many in parallel
-        from mtbsim.app.run.population import simulate_population
-
-        return simulate_population(scenario, threads=1).metrics
-    controller = None
-    if scenario.mode == "closed-loop" and scenario.control.kind == "python":
-        controller = load_controller(scenario)
-    run = Run(scenario, controller=controller)
-    kept = {k: [] for k in _STEP_SERIES} if _is_step(scenario) else {}
-    for chunk in run.chunks():  # a step reference keeps its three series for the metrics
-        for name, parts in kept.items():
-            parts.append(chunk[name])
-    metrics = run.metrics()
-    if kept:
-        series = {name: np.concatenate(parts) for name, parts in kept.items()}
-        step = heading_step_metrics(series, scenario)
-        if step is not None:
-            metrics["step_response"] = step
-    return metrics
-
-
-def _first_steps(scenario: Scenario, steps: int = 1) -> Scenario:
-    """The same scenario shortened to its first swimmer steps (one: to load its
-    kernels)."""
-    sim = scenario.simulation
-    duration = steps * sim.dt
-    sim = sim.model_copy(update={"duration": duration,
-                                 "output_interval": min(sim.output_interval, duration)})
-    return scenario.model_copy(update={"simulation": sim})
 
 
 def expected_wall_time(scenario: Scenario, steps: int = 2000) -> float:

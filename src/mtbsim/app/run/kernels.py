@@ -164,7 +164,7 @@ def is_cold(mode: str) -> bool:
 
 
 def _one_step(scenario: Scenario) -> None:
-    from mtbsim.app.run.api import _first_steps, _metrics_only
+    from mtbsim.app.run.metrics import _first_steps, _metrics_only
 
     _metrics_only(_first_steps(scenario))
 

@@ -1,10 +1,9 @@
-"""A population run: per-cell draws, the population stepper, tracks and metrics.
+"""A population run: the population stepper, tracks and metrics.
 
-``population_inputs`` reads the ``[population.vary]`` distributions in the syntax of a
-study's inputs (:func:`mtbsim.app.studies.spec.distribution_input`); ``draw_cells``
-gives every cell its values and its own noise seed; ``simulate_population`` runs them
-(``mtbsim.simulate.population``) and returns a :class:`PopulationResult`, whose files
-are written by :mod:`mtbsim.app.results.population_io`.
+The cells' values come from :func:`mtbsim.app.config.population.draw_cells`;
+``simulate_population`` runs them (``mtbsim.simulate.population``) and returns a
+:class:`PopulationResult`, whose files are written by
+:mod:`mtbsim.app.results.population_io`.
 """
 
 import time
@@ -12,116 +11,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from mtbsim.app.config.loading import ConfigError
+from mtbsim.app.config.population import CellDraws, draw_cells
 from mtbsim.model.field_params import UniformField
-from mtbsim.model.scenario import Scenario, head_drop
+from mtbsim.model.scenario import Scenario
 from mtbsim.physics.brownian import BOLTZMANN
-
-SIZE_KEY = "size_factor"
-
-
-def population_inputs(scenario: Scenario) -> tuple:
-    """The varied inputs of ``scenario.population`` (ConfigError naming the key)."""
-    from mtbsim.app.studies.spec import distribution_input
-
-    out = []
-    for key, spec in scenario.population.vary.items():
-        where = f"population.vary.{key}"
-        base = (1.0, "1") if key == SIZE_KEY else None
-        out.append(distribution_input(scenario, key, spec, where, base))
-    return tuple(out)
-
-
-@dataclass(frozen=True)
-class CellDraws:
-    """Per-cell values (SI) of a population, cell ``i`` in row ``i``."""
-
-    position: np.ndarray
-    yaw: np.ndarray
-    pitch: np.ndarray
-    tail_phase: np.ndarray
-    moment: np.ndarray
-    tail_rate: np.ndarray
-    size: np.ndarray
-    seed: np.ndarray
-
-
-def draw_cells(scenario: Scenario) -> CellDraws:
-    """Every cell's values: cell ``i`` draws from child ``i`` of
-    ``SeedSequence(population.seed)`` (one uniform per varied key, in the keys'
-    order, through the inverse CDF) and takes its noise seed from the same child, so
-    a cell's values do not depend on the population's size or the threads.
-
-    Raises
-    ------
-    ConfigError
-        A drawn value outside its key's range (a negative moment, a cell below the
-        wall), naming the key and the cell.
-    """
-    pop, init, sw = scenario.population, scenario.initial, scenario.swimmer
-    inputs = population_inputs(scenario)
-    children = np.random.SeedSequence(pop.seed).spawn(pop.size)
-    values = {inp.key: np.empty(pop.size) for inp in inputs}
-    seeds = np.empty(pop.size, np.uint64)
-    for i, child in enumerate(children):
-        u = np.random.default_rng(child).random(len(inputs))
-        for inp, ui in zip(inputs, u, strict=True):
-            values[inp.key][i] = inp.value(float(ui))
-        seeds[i] = child.generate_state(1, np.uint64)[0]
-    n = pop.size
-
-    def take(key, base):
-        return values[key] if key in values else np.full(n, float(base))
-
-    size = take(SIZE_KEY, 1.0)
-    position = np.stack([take(f"initial.position[{k}]", init.position[k]) for k in range(3)],
-                        1)
-    if "initial.position[2]" not in values and scenario.wall.enabled:
-        # a scaled cell keeps its start height above the wall in proportion
-        position[:, 2] = scenario.wall.height + (init.position[2] - scenario.wall.height) * size
-    draws = CellDraws(position=position, yaw=take("initial.yaw", init.yaw),
-                      pitch=take("initial.pitch", init.pitch),
-                      tail_phase=take("initial.tail_phase", init.tail_phase),
-                      moment=take("swimmer.magnetic_moment", sw.magnetic_moment),
-                      tail_rate=take("swimmer.tail_rate", sw.tail_rate), size=size, seed=seeds)
-    _check_draws(scenario, draws)
-    return draws
-
-
-def _check_draws(scenario: Scenario, d: CellDraws) -> None:
-    where = "population.vary."
-    for key, arr in ((SIZE_KEY, d.size), ("swimmer.magnetic_moment", d.moment)):
-        bad = np.flatnonzero(~(arr > 0))
-        if bad.size:
-            raise ConfigError(f"{where}{key}: cell {bad[0]} draws {arr[bad[0]]:.4g}; "
-                              "it must be > 0 (bound the distribution)")
-    bad = np.flatnonzero(~(d.tail_rate >= 0))
-    if bad.size:
-        raise ConfigError(f"{where}swimmer.tail_rate: cell {bad[0]} draws "
-                          f"{d.tail_rate[bad[0]]:.4g} rad/s; it must be >= 0")
-    sw = scenario.swimmer
-    turn = float(np.max(d.tail_rate)) * scenario.simulation.dt
-    from mtbsim.model.scenario import MAX_TAIL_TURN
-
-    if turn > MAX_TAIL_TURN:
-        raise ConfigError(f"{where}swimmer.tail_rate: the fastest cell's flagellum turns "
-                          f"{turn:.3g} rad per step; at most {MAX_TAIL_TURN}: reduce "
-                          "simulation.dt or bound the distribution")
-    if scenario.wall.enabled:
-        drop = np.array([head_drop(sw.head_semi_major * s, sw.head_semi_minor * s, p)
-                         for s, p in zip(d.size, d.pitch, strict=True)])
-        low = d.position[:, 2] - drop
-        bad = np.flatnonzero(low < scenario.wall.height)
-        if bad.size:
-            raise ConfigError(f"{where}initial.position[2]: cell {bad[0]} starts with its "
-                              f"head's lowest point at z = {low[bad[0]]:.4g} m, below the "
-                              f"wall (wall.height = {scenario.wall.height:.4g} m)")
-
-
-def check_population(scenario: Scenario) -> None:
-    """Raise ConfigError if the population's distributions or draws are invalid."""
-    if scenario.population is not None:
-        draw_cells(scenario)
 
 
 @dataclass
@@ -148,14 +41,10 @@ class PopulationResult:
 
 
 def _setup(scenario: Scenario):
-    from mtbsim.model.swimmer import make_consts
-    from mtbsim.simulate.hydro_cache import hydro_table_for
-    from mtbsim.simulate.thermal import make_noise
+    from mtbsim.simulate.system import compile_system
 
-    P = make_consts(scenario.swimmer, scenario.fluid, scenario.wall,
-                    hydro_table_for(scenario))
-    N, _ = make_noise(scenario, P)
-    return P, N
+    system = compile_system(scenario)
+    return system.swimmer, system.noise
 
 
 def _initial_states(d: CellDraws) -> tuple[np.ndarray, np.ndarray]:
@@ -185,22 +74,20 @@ def simulate_population(scenario: Scenario, threads: int | None = None,
     SimulationError
         When a cell's state stops being finite.
     """
-    from mtbsim.app.run.api import run_information
+    from mtbsim.app.run.provenance import run_information
     from mtbsim.model.field import make_field_spec
     from mtbsim.model.swimmer import cell_consts
-    from mtbsim.simulate.hydro_cache import HydroTableError
     from mtbsim.simulate.population import Cells, closed_loop_joints, run_population
-    from mtbsim.simulate.runs import SimulationError, step_counts
+    from mtbsim.simulate.runs import SimulationError
+    from mtbsim.simulate.series import step_counts
+    from mtbsim.simulate.system import compile_system
 
     information = run_information()
     start = time.perf_counter()
     sim = scenario.simulation
     n_steps, every = step_counts(sim.duration, sim.dt, sim.output_interval)
     d = draw_cells(scenario)
-    try:
-        P, N = _setup(scenario)
-    except HydroTableError as exc:
-        raise SimulationError(str(exc)) from None
+    P, N = _setup(scenario)
     y0, phase0 = _initial_states(d)
     sense = float(scenario.swimmer.rotation_sense)
     cells = Cells(y0=y0, phase0=phase0, moment=d.moment, tail_rate=sense * d.tail_rate,
@@ -213,7 +100,8 @@ def simulate_population(scenario: Scenario, threads: int | None = None,
             update={"position": tuple(d.position[k]), "yaw": float(d.yaw[k]),
                     "pitch": float(d.pitch[k]), "tail_phase": float(d.tail_phase[k])})})
         Nk = N._replace(seed=np.uint64(d.seed[k]))
-        fld, loop_metrics, n_steps = closed_loop_joints(tracked, Pk, Nk, y0[k], phase0[k])
+        fld, loop_metrics, n_steps = closed_loop_joints(compile_system(tracked, swimmer=Pk), Nk,
+                                                        y0[k], phase0[k])
         magnet = fld[3]
     else:
         spec = make_field_spec(scenario.field)

@@ -27,8 +27,9 @@ import pandas as pd
 from distributed import WorkerPlugin
 
 from mtbsim.app.config.loading import ConfigError, scenario_to_toml
-from mtbsim.app.run.api import _first_steps, _metrics_only, simulate
+from mtbsim.app.run.api import simulate
 from mtbsim.app.run.kernels import ensure_compiled
+from mtbsim.app.run.metrics import _first_steps, _metrics_only
 from mtbsim.app.studies import designs
 from mtbsim.app.studies.spec import Study, load_study, parse_study
 from mtbsim.app.studies.store import (

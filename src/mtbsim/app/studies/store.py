@@ -26,6 +26,8 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from mtbsim.model.units import metric_unit  # noqa: F401 (the studies import it from here)
+
 STATUS_OK = "ok"
 STATUS_FAILED = "failed"
 BOOK_COLUMNS = ("run_id", "status", "wall_time_s", "cpu_time_s", "error", "worker",
@@ -40,17 +42,6 @@ STUDY_OUTPUTS = ("runs.parquet", "runs", "study.toml", "analysis.json", "sobol.c
                  "tune.db", "references.json", "front.csv", "pareto.png", "chosen",
                  "chosen.json", MARKER)
 """What studies and tuning write into their folder (``--force`` removes these only)."""
-
-
-def metric_unit(name: str) -> str:
-    """The SI unit in a metric's name (``heading_error_rms_rad`` -> ``rad``), in UDUNITS
-    spelling (``rad s-1``) as in ``result.nc``."""
-    base = name.split(".")[0]
-    for suffix, unit in (("_m_s", "m s-1"), ("_rad_s", "rad s-1"), ("_rad", "rad"),
-                         ("_m", "m"), ("_s", "s"), ("_J", "J"), ("_A", "A"), ("_V", "V")):
-        if base.endswith(suffix):
-            return unit
-    return "1"
 
 
 def claim(directory: str | Path, study_id: str, name: str, force: bool = False) -> None:

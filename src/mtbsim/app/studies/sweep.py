@@ -27,7 +27,7 @@ def sweep(scenario, key: str, values, workers: int | None = None, progress=None,
     message naming the key. Rows hold the value in SI and the flattened metrics;
     ``progress`` is called with 1 as each run finishes.
     """
-    from mtbsim.app.studies.spec import resolve_key
+    from mtbsim.app.config.inputs import resolve_key
 
     scenarios = [load_scenario(scenario, **{**overrides, key: v}) for v in values]
     si = [resolve_key(s, key, str(scenario))[0] for s in scenarios]
@@ -38,7 +38,7 @@ def sweep(scenario, key: str, values, workers: int | None = None, progress=None,
 
 def sweep_units(scenario, key: str, rows: list) -> dict:
     """``{column: SI unit}`` of sweep rows: the key's unit and each metric's."""
-    from mtbsim.app.studies.spec import key_unit
+    from mtbsim.app.config.inputs import key_unit
     from mtbsim.app.studies.store import metric_unit
 
     units = {k: metric_unit(k) for row in rows for k in row}

@@ -1,0 +1,119 @@
+"""A population's cells drawn from ``[population.vary]`` and checked.
+
+``population_inputs`` reads the ``[population.vary]`` distributions in the syntax of a
+study's inputs (:func:`mtbsim.app.config.inputs.distribution_input`); ``draw_cells``
+gives every cell its values and its own noise seed; :func:`check_population` is what
+:func:`mtbsim.load_scenario` runs, so that a bad draw is a ConfigError at load time.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from mtbsim.app.config.errors import ConfigError
+from mtbsim.app.config.inputs import distribution_input
+from mtbsim.model.scenario import Scenario, head_drop
+
+SIZE_KEY = "size_factor"
+
+
+def population_inputs(scenario: Scenario) -> tuple:
+    """The varied inputs of ``scenario.population`` (ConfigError naming the key)."""
+    out = []
+    for key, spec in scenario.population.vary.items():
+        where = f"population.vary.{key}"
+        base = (1.0, "1") if key == SIZE_KEY else None
+        out.append(distribution_input(scenario, key, spec, where, base))
+    return tuple(out)
+
+
+@dataclass(frozen=True)
+class CellDraws:
+    """Per-cell values (SI) of a population, cell ``i`` in row ``i``."""
+
+    position: np.ndarray
+    yaw: np.ndarray
+    pitch: np.ndarray
+    tail_phase: np.ndarray
+    moment: np.ndarray
+    tail_rate: np.ndarray
+    size: np.ndarray
+    seed: np.ndarray
+
+
+def draw_cells(scenario: Scenario) -> CellDraws:
+    """Every cell's values: cell ``i`` draws from child ``i`` of
+    ``SeedSequence(population.seed)`` (one uniform per varied key, in the keys'
+    order, through the inverse CDF) and takes its noise seed from the same child, so
+    a cell's values do not depend on the population's size or the threads.
+
+    Raises
+    ------
+    ConfigError
+        A drawn value outside its key's range (a negative moment, a cell below the
+        wall), naming the key and the cell.
+    """
+    pop, init, sw = scenario.population, scenario.initial, scenario.swimmer
+    inputs = population_inputs(scenario)
+    children = np.random.SeedSequence(pop.seed).spawn(pop.size)
+    values = {inp.key: np.empty(pop.size) for inp in inputs}
+    seeds = np.empty(pop.size, np.uint64)
+    for i, child in enumerate(children):
+        u = np.random.default_rng(child).random(len(inputs))
+        for inp, ui in zip(inputs, u, strict=True):
+            values[inp.key][i] = inp.value(float(ui))
+        seeds[i] = child.generate_state(1, np.uint64)[0]
+    n = pop.size
+
+    def take(key, base):
+        return values[key] if key in values else np.full(n, float(base))
+
+    size = take(SIZE_KEY, 1.0)
+    position = np.stack([take(f"initial.position[{k}]", init.position[k]) for k in range(3)],
+                        1)
+    if "initial.position[2]" not in values and scenario.wall.enabled:
+        # a scaled cell keeps its start height above the wall in proportion
+        position[:, 2] = scenario.wall.height + (init.position[2] - scenario.wall.height) * size
+    draws = CellDraws(position=position, yaw=take("initial.yaw", init.yaw),
+                      pitch=take("initial.pitch", init.pitch),
+                      tail_phase=take("initial.tail_phase", init.tail_phase),
+                      moment=take("swimmer.magnetic_moment", sw.magnetic_moment),
+                      tail_rate=take("swimmer.tail_rate", sw.tail_rate), size=size, seed=seeds)
+    _check_draws(scenario, draws)
+    return draws
+
+
+def _check_draws(scenario: Scenario, d: CellDraws) -> None:
+    where = "population.vary."
+    for key, arr in ((SIZE_KEY, d.size), ("swimmer.magnetic_moment", d.moment)):
+        bad = np.flatnonzero(~(arr > 0))
+        if bad.size:
+            raise ConfigError(f"{where}{key}: cell {bad[0]} draws {arr[bad[0]]:.4g}; "
+                              "it must be > 0 (bound the distribution)")
+    bad = np.flatnonzero(~(d.tail_rate >= 0))
+    if bad.size:
+        raise ConfigError(f"{where}swimmer.tail_rate: cell {bad[0]} draws "
+                          f"{d.tail_rate[bad[0]]:.4g} rad/s; it must be >= 0")
+    sw = scenario.swimmer
+    turn = float(np.max(d.tail_rate)) * scenario.simulation.dt
+    from mtbsim.model.scenario import MAX_TAIL_TURN
+
+    if turn > MAX_TAIL_TURN:
+        raise ConfigError(f"{where}swimmer.tail_rate: the fastest cell's flagellum turns "
+                          f"{turn:.3g} rad per step; at most {MAX_TAIL_TURN}: reduce "
+                          "simulation.dt or bound the distribution")
+    if scenario.wall.enabled:
+        drop = np.array([head_drop(sw.head_semi_major * s, sw.head_semi_minor * s, p)
+                         for s, p in zip(d.size, d.pitch, strict=True)])
+        low = d.position[:, 2] - drop
+        bad = np.flatnonzero(low < scenario.wall.height)
+        if bad.size:
+            raise ConfigError(f"{where}initial.position[2]: cell {bad[0]} starts with its "
+                              f"head's lowest point at z = {low[bad[0]]:.4g} m, below the "
+                              f"wall (wall.height = {scenario.wall.height:.4g} m)")
+
+
+def check_population(scenario: Scenario) -> None:
+    """Raise ConfigError if the population's distributions or draws are invalid."""
+    if scenario.population is not None:
+        draw_cells(scenario)

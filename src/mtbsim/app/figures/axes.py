@@ -1,0 +1,67 @@
+"""What every figure shares: lines thinned to a min/max envelope, subplots without
+pyplot, the legend above the axes, the title, and saving without dates or versions."""
+
+from pathlib import Path
+
+import numpy as np
+from matplotlib.figure import Figure
+
+UM = 1e6
+"""Micrometres per metre (the figures' lengths are in µm)."""
+MAX_POINTS = 4000
+"""Points per plotted line: longer series are reduced to their min/max envelope."""
+
+
+def _thin(t, y):
+    """Min/max envelope of ``y(t)`` in ``MAX_POINTS // 2`` bins (keeps oscillations
+    visible and bounds the figure's memory for long runs)."""
+    n = len(t)
+    if n <= MAX_POINTS:
+        return t, y
+    bins = MAX_POINTS // 2
+    edges = np.linspace(0, n, bins + 1).astype(int)
+    lo = np.minimum.reduceat(y, edges[:-1])
+    hi = np.maximum.reduceat(y, edges[:-1])
+    tt = np.repeat(t[edges[:-1]], 2)
+    yy = np.empty(2 * bins)
+    yy[0::2], yy[1::2] = lo, hi
+    return tt, yy
+
+
+def _subplots(*grid, figsize, name: str, **kw):
+    """A figure and its axes, without pyplot (no global figure registry, no GUI); the
+    scenario's name stands in the top-left corner."""
+    fig = Figure(figsize=figsize)
+    if name:
+        fig.text(0.005, 0.995, f"scenario: {name}", ha="left", va="top", fontsize=9,
+                 color="0.3")
+    return fig, fig.subplots(*grid, **kw)
+
+
+def _line(ax, t, y, *args, **kw):
+    ax.plot(*_thin(t, y), *args, **kw)
+
+
+def _legend(ax, ncol: int = 3) -> None:
+    """Legend in the band above the axes, right-aligned (the title is left-aligned)."""
+    ax.legend(loc="lower right", bbox_to_anchor=(1.0, 1.0), ncol=ncol, frameon=False,
+              fontsize=8, borderaxespad=0.2, handlelength=1.8, columnspacing=1.0)
+
+
+def _title(ax, text: str) -> None:
+    ax.set_title(text, loc="left", fontsize=10)
+
+
+def _save(fig, path: Path, dpi: float, margins: dict) -> Path:
+    # fixed margins: an automatic layout engine costs more than drawing the figure; a
+    # test checks that no text leaves the figure
+    fig.subplots_adjust(**margins)
+    kw = {"pil_kwargs": {"compress_level": 1}} if path.suffix == ".png" else {}
+    fig.savefig(path, dpi=dpi, metadata=_METADATA[path.suffix], **kw)
+    return path
+
+
+_METADATA = {".png": {"Software": None}, ".pdf": {"Creator": None, "Producer": None,
+                                                  "CreationDate": None},
+             ".svg": {"Date": None, "Creator": None}}
+"""No dates or versions in the files: the same result redraws to the same bytes."""

@@ -1,0 +1,69 @@
+"""Files derived from a saved result folder: its figures redrawn (``mtbsim plot``), the
+animation (``mtbsim animate``) and the HTML report (``mtbsim report``); the drawing is
+:mod:`mtbsim.app.figures`'s, the reading and the atomic writing are the results'."""
+
+from pathlib import Path
+
+from mtbsim.app.config.extras import require
+from mtbsim.app.config.loading import ConfigError
+from mtbsim.app.figures.animate import render, write_frames
+from mtbsim.app.figures.plots import save_figures
+from mtbsim.app.figures.report import render_html
+from mtbsim.app.results.population_io import PopulationScene
+from mtbsim.app.results.result import OutputError, record_files
+from mtbsim.app.results.saved import atomic, load_result, output_path
+
+
+def plot_saved(directory, out=None, fmt: str = "png", dpi: float = 100,
+               inset=None, force: bool = False) -> list[Path]:
+    """Redraw every figure of a saved result folder (``mtbsim plot``) into ``out``
+    (default: the folder itself) without simulating.
+
+    Raises
+    ------
+    OutputError
+        When ``out`` is another folder that holds files and ``force`` is not set (its
+        files could be figures of the same name, and would be replaced).
+    """
+    result = load_result(directory)
+    out = Path(directory) if out is None else Path(out)
+    if (not force and out.is_dir() and not out.samefile(directory)
+            and any(out.iterdir())):
+        raise OutputError(f"{out}: exists and is not empty; --force writes the figures "
+                          "into it (replacing files of the same name)")
+    out.mkdir(parents=True, exist_ok=True)
+    files = save_figures(result.series(), out, scenario=result.scenario, fmt=fmt, dpi=dpi,
+                         inset=inset)
+    record_files(out, [f.name for f in files])  # in a result folder: mtbsim's own files
+    return files
+
+
+def animate(directory, out=None, speed: float = 1.0, fps: int = 25,
+            force: bool = False) -> str:
+    """Render the animation of the result folder ``directory`` (``mtbsim animate``)."""
+    if not speed > 0 or fps < 1:
+        raise ConfigError("--speed must be positive and --fps at least 1")
+    path = output_path(out, Path(directory) / "animation.mp4", (".mp4", ".gif"), force)
+    if path.suffix.lower() == ".mp4":
+        require("animate", "mtbsim animate to .mp4 (a .gif needs no extra)")
+    if (Path(directory) / "tracks.parquet").is_file():  # a population
+        scene = PopulationScene(Path(directory))
+        with atomic(path) as tmp:
+            frames = write_frames(scene, tmp, speed=speed, fps=fps)
+        return f"{frames} frames ({frames / fps:.3g} s at {fps} fps) -> {path}"
+    result = load_result(directory)
+    with atomic(path) as tmp:
+        frames = render(result, tmp, speed=speed, fps=fps)
+    return f"{frames} frames ({frames / fps:.3g} s at {fps} fps) -> {path}"
+
+
+def write_report(directory, out=None, force: bool = False) -> Path:
+    """Write the HTML report of the result folder ``directory`` to ``out`` (default:
+    ``directory/report.html``); an existing file is kept unless ``force``."""
+    directory = Path(directory)
+    result = load_result(directory)
+    path = output_path(out, directory / "report.html", (".html", ".htm"), force)
+    text = render_html(result, directory)
+    with atomic(path) as tmp:
+        tmp.write_text(text, encoding="utf-8")
+    return path

@@ -1,0 +1,213 @@
+"""The compile step: a scenario packed once into the :class:`System` every run reads.
+
+:func:`compile_system` is the one place below ``app`` that reads a
+:class:`~mtbsim.model.scenario.Scenario`: it packs the swimmer (with its hydrodynamic
+table), the field or the arm and its magnet, the rig (camera, estimator, guidance), the
+thermal noise, the validated envelope and the timing into a frozen record. The run loop
+(:class:`mtbsim.simulate.runs.Run`), the :class:`~mtbsim.simulate.plant.Plant` and the
+population's tracked loop take that record; what a run writes (its state, the magnet's
+pose in the two magnet field specs, the rig's state, the scratch) each run makes afresh
+(:func:`magnet_specs`, :func:`rig_state`).
+"""
+
+import dataclasses
+from dataclasses import dataclass
+
+import numpy as np
+
+from mtbsim.model.arm import ArmConsts, make_arm_consts
+from mtbsim.model.arm_params import TIME_REFERENCES
+from mtbsim.model.field import MAGNET, FieldSpec, make_field_spec
+from mtbsim.model.scenario import Scenario
+from mtbsim.model.swimmer import SwimmerConsts, make_consts, make_workspace
+from mtbsim.physics.dh import ppr_inverse_kinematics
+from mtbsim.simulate.closed_loop import _magnet_pose
+from mtbsim.simulate.envelope import Envelope, make_envelope
+from mtbsim.simulate.errors import SimulationError
+from mtbsim.simulate.hydro_cache import HydroTableError, hydro_table_for
+from mtbsim.simulate.orientation import quaternion_from_ypr
+from mtbsim.simulate.rig import Rig, RigState, alignment_rate, make_rig
+from mtbsim.simulate.series import step_counts
+from mtbsim.simulate.thermal import NoiseConsts, make_noise
+
+
+@dataclass(frozen=True)
+class System:
+    """A scenario compiled for the run loop (SI). Its arrays are read, never written.
+
+    Attributes
+    ----------
+    name : str
+        The scenario's name.
+    mode : str
+        "swimmer" (a given field) or "closed-loop" (the magnet on the arm).
+    dt : float
+        Swimmer step, s.
+    n_steps, every : int
+        Swimmer steps of the run and the output decimation.
+    y0 : ndarray (7,)
+        Initial swimmer state ``[r, q]`` (m, unit quaternion).
+    tail_phase0 : float
+        Initial tail phase, rad.
+    seed : int
+        The run's seed (thermal noise and camera).
+    swimmer : SwimmerConsts
+        The compiled swimmer, with its hydrodynamic table.
+    noise : NoiseConsts
+        Thermal noise.
+    envelope : Envelope
+        The hydrodynamic model's validated range.
+    field : FieldSpec or None
+        Swimmer mode: the field's source.
+    arm : ArmConsts or None
+        Closed loop: the arm, its drives and controllers.
+    joints0 : ndarray (3, 3) or None
+        Closed loop: initial joint positions, velocities and currents (the magnet
+        above the cell with its heading).
+    background : ndarray (3,) or None
+        Closed loop: the uniform background field added to the magnet's, T.
+    rig : Rig or None
+        Closed loop: camera, estimator, field of view and guidance constants.
+    rig_state : RigState or None
+        The rig's initial state (each run takes a copy, :func:`rig_state`).
+    control_substeps : int
+        Controller steps per swimmer step.
+    control_kind, command : str or None
+        ``control.kind`` and ``control.command`` (a plant's command level).
+    period : float or None
+        An external controller's period, s.
+    time_reference : bool
+        The heading reference is a function of time (else the guidance's).
+    thermal : bool
+        Thermal noise on.
+    estimator : str or None
+        ``sensing.estimator``.
+    controller : str or None
+        ``control.controller``, the external controller's name (for its errors).
+    """
+
+    name: str
+    mode: str
+    dt: float
+    n_steps: int
+    every: int
+    y0: np.ndarray
+    tail_phase0: float
+    seed: int
+    swimmer: SwimmerConsts
+    noise: NoiseConsts
+    envelope: Envelope
+    field: FieldSpec | None = None
+    arm: ArmConsts | None = None
+    joints0: np.ndarray | None = None
+    background: np.ndarray | None = None
+    rig: Rig | None = None
+    rig_state: RigState | None = None
+    control_substeps: int = 0
+    control_kind: str | None = None
+    command: str | None = None
+    period: float | None = None
+    time_reference: bool = True
+    thermal: bool = False
+    estimator: str | None = None
+    controller: str | None = None
+
+
+def compile_system(scenario: Scenario, *, seed: int | None = None,
+                   swimmer: SwimmerConsts | None = None) -> System:
+    """Pack ``scenario`` into a :class:`System`.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    seed : int, optional
+        Seed of the noise and the camera instead of ``simulation.seed``.
+    swimmer : SwimmerConsts, optional
+        Compiled swimmer constants to use instead of the scenario's (a population's
+        cell, :func:`mtbsim.model.swimmer.cell_consts`).
+
+    Raises
+    ------
+    SimulationError
+        When the hydrodynamic table cannot be had (see
+        :func:`~mtbsim.simulate.hydro_cache.hydro_table_for`).
+    """
+    sim, init = scenario.simulation, scenario.initial
+    seed = sim.seed if seed is None else int(seed)
+    n_steps, every = step_counts(sim.duration, sim.dt, sim.output_interval)
+    y0 = np.concatenate([np.array(init.position, float),
+                         quaternion_from_ypr(init.yaw, init.pitch, init.roll)])
+    P = swimmer
+    if P is None:
+        try:
+            table = hydro_table_for(scenario.hydro, scenario.swimmer)
+        except HydroTableError as exc:
+            raise SimulationError(str(exc)) from None
+        P = make_consts(scenario.swimmer, scenario.fluid, scenario.wall, table)
+    system = System(
+        name=scenario.name, mode=scenario.mode, dt=sim.dt, n_steps=n_steps, every=every, y0=y0,
+        tail_phase0=init.tail_phase, seed=seed, swimmer=P,
+        noise=make_noise(scenario.noise.thermal, scenario.fluid.temperature, seed, P),
+        envelope=make_envelope(scenario.swimmer, scenario.wall, scenario.hydro.model),
+        thermal=bool(scenario.noise.thermal))
+    if scenario.mode != "closed-loop":
+        return dataclasses.replace(system, field=make_field_spec(scenario.field))
+    control = scenario.control
+    A = make_arm_consts(scenario.arm, control, [0.0, 0.0, y0[2]])
+    q0 = np.zeros(3)
+    ppr_inverse_kinematics(A.base, A.table, y0[0], y0[1], init.yaw, q0, np.zeros((4, 4)))
+    joints = np.zeros((3, 3))
+    joints[:, 0] = q0
+    system = dataclasses.replace(
+        system, arm=A, joints0=joints, background=np.array(scenario.field.background, float),
+        control_substeps=round(sim.dt / control.sample_time), control_kind=control.kind,
+        command=control.command, period=control.period,
+        time_reference=isinstance(control.reference, TIME_REFERENCES),
+        estimator=scenario.sensing.estimator, controller=control.controller)
+    k_align = 0.0
+    if scenario.sensing.estimator == "kalman":
+        # measured on the compiled swimmer, the magnet at its initial pose
+        spec = magnet_specs(system)[0]
+        _magnet_pose(A, joints[:, 0].copy(), np.zeros((4, 4)), spec.centre, spec.R_mag)
+        k_align = alignment_rate(init, P, make_workspace(P), A, spec, y0, init.tail_phase)
+    R, RS = make_rig(scenario.sensing, control.reference, init, seed, sim.dt, k_align)
+    return dataclasses.replace(system, rig=R, rig_state=RS)
+
+
+def reseeded(system: System, seed: int) -> System:
+    """``system`` with another seed: its thermal noise and its camera's (nothing else
+    depends on the seed)."""
+    seed = int(seed)
+    key = np.uint64(seed % 2**64)
+    rig = system.rig
+    if rig is not None:
+        rig = rig._replace(C=rig.C._replace(seed=key))
+    return dataclasses.replace(system, seed=seed, noise=system.noise._replace(seed=key),
+                               rig=rig)
+
+
+def magnet_specs(system: System) -> tuple[FieldSpec, FieldSpec]:
+    """Fresh field specs of the magnet at a step's start and end (the loop writes their
+    pose)."""
+    A = system.arm
+    return tuple(
+        FieldSpec(kind=MAGNET, times=np.zeros(1), vectors=np.zeros((1, 3)),
+                  rotation=np.zeros(3), centre=np.zeros(3), R_mag=np.eye(3),
+                  dimension=A.dimension, magnetization=A.magnetization,
+                  background=np.array(system.background, float))
+        for _ in range(2))
+
+
+def rig_state(system: System) -> RigState:
+    """A fresh copy of the rig's initial state (the loop advances it in place)."""
+    return _copy(system.rig_state)
+
+
+def _copy(state):
+    """A deep copy of arrays and (named) tuples of them."""
+    if isinstance(state, np.ndarray):
+        return state.copy()
+    if isinstance(state, tuple):
+        items = [_copy(x) for x in state]
+        return type(state)(*items) if hasattr(state, "_fields") else tuple(items)
+    return state
