@@ -193,8 +193,8 @@ def metrics_figure(r: PopulationResult, path: Path) -> Path:
 
 def write_population(r: PopulationResult, folder: Path, figures: bool = True) -> None:
     """Write every file of a population run into the existing ``folder``."""
-    from mtbsim.app.results.netcdf import dataset_attributes
     from mtbsim.app.config.loading import scenario_to_toml
+    from mtbsim.app.results.netcdf import dataset_attributes
 
     folder = Path(folder)
     attrs = {**dataset_attributes(r.scenario, r.provenance),

@@ -316,8 +316,8 @@ class Result:
         ``metrics.json``, ``provenance.json``, ``scenario.toml`` and the figures. Use
         :meth:`save` unless you manage the folder yourself.
         """
-        from mtbsim.app.results.netcdf import write_dataset
         from mtbsim.app.figures.plots import save_figures
+        from mtbsim.app.results.netcdf import write_dataset
 
         folder = Path(folder)
         nc = folder / "result.nc"
