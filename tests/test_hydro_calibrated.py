@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mtbsim.app.config import load_scenario
+from mtbsim.app.config.loading import load_scenario
 from mtbsim.model.swimmer import make_consts, make_workspace, swimmer_resistance
 from mtbsim.physics.hydro.calibrated import GAP_NODES, lowest_offset
 from mtbsim.physics.linalg import quat_to_matrix
@@ -36,7 +36,8 @@ def scenario(poses):
 
 @pytest.fixture(scope="module")
 def consts(scenario):
-    P = make_consts(scenario.swimmer, scenario.fluid, scenario.wall, hydro_table_for(scenario))
+    P = make_consts(scenario.swimmer, scenario.fluid, scenario.wall,
+                    hydro_table_for(scenario.hydro, scenario.swimmer))
     return P, make_workspace(P)
 
 

@@ -7,14 +7,16 @@ import numpy as np
 import pytest
 
 import mtbsim
-from mtbsim.app.config import ConfigError
+from mtbsim.app.config.loading import ConfigError
 from mtbsim.simulate.runs import Run
+from mtbsim.simulate.system import compile_system
 
 SHORT = {"simulation.duration": 0.5}
 
 
 def _run(preset="paper-i", chunk_rows=8192, **kw):
-    run = Run(mtbsim.load_scenario(preset, **{**SHORT, **kw}), chunk_rows=chunk_rows)
+    run = Run(compile_system(mtbsim.load_scenario(preset, **{**SHORT, **kw})),
+              chunk_rows=chunk_rows)
     chunks = list(run.chunks())
     series = {k: np.concatenate([c[k] for c in chunks]) for k in chunks[0]}
     return series, run.metrics()
@@ -122,7 +124,7 @@ def test_field_of_view_without_the_start_is_rejected():
 
 def test_cli_bad_frame_rate_exits_2_with_one_line(tmp_path):
     proc = subprocess.run(
-        [sys.executable, "-m", "mtbsim.app.cli", "run", "paper-i", "--out", str(tmp_path),
+        [sys.executable, "-m", "mtbsim.app.cli.main", "run", "paper-i", "--out", str(tmp_path),
          "--set", "sensing.frame_rate=0"], capture_output=True, text=True, check=False)
     assert proc.returncode == 2
     lines = proc.stderr.strip().splitlines()

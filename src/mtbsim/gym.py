@@ -41,7 +41,7 @@ through :mod:`logging` (logger ``mtbsim``) says so.
 import logging
 from pathlib import Path
 
-from mtbsim.app.extras import require
+from mtbsim.app.config.extras import require
 
 require("gym", "mtbsim.gym")
 
@@ -50,9 +50,9 @@ import numpy as np
 from gymnasium import spaces
 from numpy.typing import ArrayLike, NDArray
 
-from mtbsim.app.config import load_scenario
+from mtbsim.app.config.loading import load_scenario
+from mtbsim.app.run.plant import Plant
 from mtbsim.control.guidance import G_CROSS
-from mtbsim.simulate.plant import Plant
 
 __all__ = ["PathFollowEnv", "SteerEnv"]
 
@@ -210,7 +210,7 @@ class PathFollowEnv(SteerEnv):
 
 def _warn_if_cold() -> None:
     """Warn (logging) when the closed-loop kernels are not yet in numba's cache."""
-    from mtbsim.app.kernels import COMPILE_SECONDS, is_cold
+    from mtbsim.app.run.kernels import COMPILE_SECONDS, is_cold
 
     if is_cold("closed-loop"):
         logging.getLogger("mtbsim").warning(

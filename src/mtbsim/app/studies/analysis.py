@@ -17,15 +17,10 @@ from matplotlib.ticker import MaxNLocator
 from SALib.analyze import morris as morris_analyze
 from SALib.analyze import sobol as sobol_analyze
 
+from mtbsim.app.figures.axes import display_unit, metric_words
 from mtbsim.app.studies import designs
 from mtbsim.app.studies.spec import Study
-from mtbsim.app.studies.store import (
-    BOOK_COLUMNS,
-    STATUS_OK,
-    display_unit,
-    metric_unit,
-    metric_words,
-)
+from mtbsim.app.studies.store import BOOK_COLUMNS, STATUS_OK, metric_unit
 
 QUANTILES = (0.05, 0.25, 0.5, 0.75, 0.95)
 """Quantiles reported by the Monte Carlo analysis."""

@@ -16,7 +16,6 @@ the files a study writes (:data:`STUDY_OUTPUTS`).
 """
 
 import json
-import math
 import os
 import shutil
 import time
@@ -26,6 +25,8 @@ from pathlib import Path
 import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
+
+from mtbsim.model.units import metric_unit  # noqa: F401 (the studies import it from here)
 
 STATUS_OK = "ok"
 STATUS_FAILED = "failed"
@@ -43,47 +44,6 @@ STUDY_OUTPUTS = ("runs.parquet", "runs", "study.toml", "analysis.json", "sobol.c
 """What studies and tuning write into their folder (``--force`` removes these only)."""
 
 
-def metric_unit(name: str) -> str:
-    """The SI unit in a metric's name (``heading_error_rms_rad`` -> ``rad``), in UDUNITS
-    spelling (``rad s-1``) as in ``result.nc``."""
-    base = name.split(".")[0]
-    for suffix, unit in (("_m_s", "m s-1"), ("_rad_s", "rad s-1"), ("_rad", "rad"),
-                         ("_m", "m"), ("_s", "s"), ("_J", "J"), ("_A", "A"), ("_V", "V")):
-        if base.endswith(suffix):
-            return unit
-    return "1"
-
-
-def metric_words(key: str) -> str:
-    """A metric's key in words, without its unit: ``position_error_max_m.x`` ->
-    ``position error max, x``."""
-    base, _, part = key.partition(".")
-    unit = metric_unit(key)
-    suffix = {"m s-1": "_m_s", "rad s-1": "_rad_s", "1": ""}.get(unit, f"_{unit}")
-    words = (base.removesuffix(suffix) if suffix else base).replace("_", " ")
-    return words + (f", {part}" if part else "")
-
-
-def metric_label(key: str) -> str:
-    """A metric's key in words with its unit: ``position_error_max_m.x`` ->
-    ``position error max, x (m)`` (the unit from the key, as the study tables read
-    it)."""
-    unit = metric_unit(key)
-    return metric_words(key) if unit == "1" else f"{metric_words(key)} ({unit})"
-
-
-DISPLAY_UNITS = {"m": ("µm", 1e6), "m s-1": ("µm/s", 1e6), "rad": ("deg", 180 / math.pi),
-                 "rad s-1": ("deg/s", 180 / math.pi)}
-"""SI unit of a metric -> (unit of its figures, factor): cells are measured in µm and
-angles read in degrees."""
-
-
-def display_unit(key: str) -> tuple[str, float]:
-    """The unit a figure shows a metric in and the factor from SI."""
-    unit = metric_unit(key)
-    return DISPLAY_UNITS.get(unit, (unit, 1.0))
-
-
 def claim(directory: str | Path, study_id: str, name: str, force: bool = False) -> None:
     """Make ``directory`` the folder of the study with hash ``study_id``.
 
@@ -96,7 +56,7 @@ def claim(directory: str | Path, study_id: str, name: str, force: bool = False) 
     OutputError
         Naming the folder and how to proceed.
     """
-    from mtbsim.app.result import OutputError
+    from mtbsim.app.results.result import OutputError
 
     directory = Path(directory)
     marker = directory / MARKER

@@ -9,12 +9,16 @@ first line (a ``#`` comment, which ``pandas.read_csv(..., comment="#")`` skips).
 ``particle``. ``result.nc``: the tracks with a ``cell`` dimension (CF, SI).
 """
 
+from __future__ import annotations
+
 import json
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from mtbsim.app.population import PopulationResult
+if TYPE_CHECKING:  # the run's record, built by app.run.population (which imports no file)
+    from mtbsim.app.run.population import PopulationResult
 
 UM = 1e6
 
@@ -88,7 +92,7 @@ def write_netcdf(r: PopulationResult, path: Path, attrs: dict) -> None:
     dimension (SI units)."""
     import h5netcdf
 
-    from mtbsim.app.netcdf import TIME_ATTRS, global_attributes, netcdf_attribute
+    from mtbsim.app.results.netcdf import TIME_ATTRS, global_attributes, netcdf_attribute
 
     n, rows = r.yaw.shape
     with h5netcdf.File(path, "w") as f:
@@ -189,8 +193,8 @@ def metrics_figure(r: PopulationResult, path: Path) -> Path:
 
 def write_population(r: PopulationResult, folder: Path, figures: bool = True) -> None:
     """Write every file of a population run into the existing ``folder``."""
-    from mtbsim.app.api import dataset_attributes
-    from mtbsim.app.config import scenario_to_toml
+    from mtbsim.app.config.loading import scenario_to_toml
+    from mtbsim.app.results.netcdf import dataset_attributes
 
     folder = Path(folder)
     attrs = {**dataset_attributes(r.scenario, r.provenance),
@@ -220,7 +224,7 @@ TAIL_S = 1.0
 class PopulationScene:
     """Frames of a saved population (``mtbsim animate``): every cell as a dot with a
     trail of its last :data:`TAIL_S`, the target disc and the time (the frame writer
-    is :func:`mtbsim.app.animate.write_frames`)."""
+    is :func:`mtbsim.app.figures.animate.write_frames`)."""
 
     def __init__(self, folder: Path):
         import h5netcdf

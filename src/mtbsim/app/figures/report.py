@@ -12,8 +12,6 @@ import html
 import tempfile
 from pathlib import Path
 
-from mtbsim.app.saved import atomic, load_result, output_path
-
 FIGURES = ("tracking_xy", "heading", "errors", "rig_topview", "rig_errors", "trajectory",
            "yaw", "speed", "wall_gap")
 """Figures in the order the report shows them (those a run has)."""
@@ -129,7 +127,7 @@ def _figures(result, directory: Path) -> list[tuple[str, bytes]]:
     found = [(n, directory / f"{n}.png") for n in FIGURES if (directory / f"{n}.png").is_file()]
     if found:
         return [(n, p.read_bytes()) for n, p in found]
-    from mtbsim.app.plots import save_figures
+    from mtbsim.app.figures.plots import save_figures
 
     with tempfile.TemporaryDirectory() as tmp:
         save_figures(result.series(), Path(tmp), scenario=result.scenario)
@@ -139,7 +137,7 @@ def _figures(result, directory: Path) -> list[tuple[str, bytes]]:
 
 def render_html(result, directory: Path) -> str:
     """The report of ``result`` (saved in ``directory``) as one HTML document."""
-    from mtbsim.app.studies.store import metric_label
+    from mtbsim.app.figures.axes import metric_label
 
     sc = result.scenario
     attrs = dict(result.dataset.attrs)
@@ -179,15 +177,3 @@ def render_html(result, directory: Path) -> str:
     return (f"<!DOCTYPE html>\n<html lang='en'><head><meta charset='utf-8'>"
             f"<title>mtbsim report: {_e(sc.name)}</title><style>{_STYLE}</style></head>"
             f"<body>\n{body}\n</body></html>\n")
-
-
-def write_report(directory, out=None, force: bool = False) -> Path:
-    """Write the HTML report of the result folder ``directory`` to ``out`` (default:
-    ``directory/report.html``); an existing file is kept unless ``force``."""
-    directory = Path(directory)
-    result = load_result(directory)
-    path = output_path(out, directory / "report.html", (".html", ".htm"), force)
-    text = render_html(result, directory)
-    with atomic(path) as tmp:
-        tmp.write_text(text, encoding="utf-8")
-    return path
