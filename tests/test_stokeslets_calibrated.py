@@ -298,6 +298,8 @@ def test_a_table_build_logs_its_announcement_and_writes_nothing_to_stderr(
     from mtbsim.simulate import hydro_cache as cache
 
     monkeypatch.setattr(cache, "node_samples", _fake_samples)
+    # the command line's own handler (installed by an earlier CLI test) is not the library's
+    monkeypatch.setattr(logging.getLogger("mtbsim"), "handlers", [])
     ticks = []
     with caplog.at_level(logging.WARNING, logger="mtbsim"):
         cache.build_table(GEOMETRY, 4, workers=1, progress=ticks.append)
