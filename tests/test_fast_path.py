@@ -7,7 +7,7 @@ import pytest
 from mtbsim.model.arm import make_arm_consts
 from mtbsim.model.arm_params import Arm, Control
 from mtbsim.physics.joint_limits import N_LIMIT_ENERGIES
-from mtbsim.simulate.closed_loop import N_METRICS, _drive_joint
+from mtbsim.simulate.closed_loop import N_METRICS, _drive_joint, drive_consts
 
 
 def test_a_duty_of_0_1_percent_gives_the_right_mean_voltage_and_current():
@@ -22,8 +22,11 @@ def test_a_duty_of_0_1_percent_gives_the_right_mean_voltage_and_current():
     seg, work = np.zeros((8, 2)), np.empty((8, 3, 4))
     en, xt = np.zeros(N_LIMIT_ENERGIES), np.zeros(3)
     v_int, currents = 0.0, []
+    C = drive_consts(A)
     for k in range(steps):
-        v_int += _drive_joint(1, k * h, h, 0.1, x, 0.0, 0.0, A, duty, seg, work, acc, en, xt)
+        v_int += _drive_joint(1, k * h, h, 0.1, x, 0.0, 0.0, C, A.M_eff[1], A.G_t[1], A.G_b[1],
+                              A.restitution[1], A.t_contact[1], A.lead[1], A.Phi[1], A.g[1],
+                              duty, seg, work, acc, en, xt)
         currents.append(x[2])
     T = steps * h
     v_mean = v_int / T

@@ -73,37 +73,58 @@ max and final wall gap (per swimmer step)."""
 @njit(cache=True, error_model="numpy", inline="always")
 def _magnet_pose(A, q, T, centre, R_mag):
     """Magnet centre and orientation (magnet frame -> lab) for joint values ``q``."""
-    forward_kinematics(A.table, A.types, q, A.base, T)
+    _magnet_pose_of(A.table, A.types, A.base, A.R_mount, q, T, centre, R_mag)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _magnet_pose_of(table, types, base, R_mount, q, T, centre, R_mag):
+    """:func:`_magnet_pose` from the arm's kinematic arrays alone: an inlined call binds
+    (and reference-counts) every array of its arguments, and ``ArmConsts`` holds 17."""
+    forward_kinematics(table, types, q, base, T)
     for i in range(3):
         centre[i] = T[i, 3]
         for j in range(3):
             s = 0.0
             for k in range(3):
-                s += T[i, k] * A.R_mount[k, j]
+                s += T[i, k] * R_mount[k, j]
             R_mag[i, j] = s
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _drive_joint(j, t, h, tau, x, q_target, rate, A, duty, seg, work, acc, en, xt):
+def drive_consts(A):
+    """The arm-wide drive constants of :func:`_drive_joint`, a tuple of scalars (no array
+    to reference-count per call): ``(tau_max, pwm_mode, f_pwm, v_supply, limits,
+    side_rule, resistance, inductance)``."""
+    return (A.tau_max, A.pwm_mode, A.f_pwm, A.v_supply, A.limits, A.side_rule,
+            A.resistance, A.inductance)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _drive_joint(j, t, h, tau, x, q_target, rate, C, M, G_t, G_b, restitution, t_contact,
+                 lead, Phi, g, duty, seg, work, acc, en, xt):
     """Advance joint ``j`` over ``[t, t + h)`` under the PWM voltage of command ``tau``,
     against its limits at the swimmer's coordinate ``q_target`` moving at ``rate``.
 
-    Returns ``int V dt`` over the step (V s).
+    ``C`` is :func:`drive_consts`; ``M`` ... ``g`` the joint's entries of ``ArmConsts``
+    (``M_eff``, ``G_t``, ``G_b``, ``restitution``, ``t_contact``, ``lead``, ``Phi``,
+    ``g``), passed one by one: an inlined call binds and reference-counts every array
+    of its arguments, and ``ArmConsts`` holds 17 (three joints, five control steps per
+    swimmer step). Returns ``int V dt`` over the step (V s).
     """
-    d_cmd = pwm_signed_duty(tau, A.tau_max)
-    if A.pwm_mode == PWM_LATCHED:
-        n = pwm_segments_latched(t, h, duty[j], d_cmd, A.f_pwm, seg)
-        duty[j] = latched_duty(t, h, duty[j], d_cmd, A.f_pwm)
+    tau_max, pwm_mode, f_pwm, v_supply, limits, side_rule, R, L = C
+    d_cmd = pwm_signed_duty(tau, tau_max)
+    if pwm_mode == PWM_LATCHED:
+        n = pwm_segments_latched(t, h, duty[j], d_cmd, f_pwm, seg)
+        duty[j] = latched_duty(t, h, duty[j], d_cmd, f_pwm)
     else:
-        n = pwm_segments(t, h, d_cmd, A.f_pwm, seg)
+        n = pwm_segments(t, h, d_cmd, f_pwm, seg)
         duty[j] = d_cmd
     lo, hi, u_lo, u_hi = -np.inf, np.inf, 0.0, 0.0
-    if A.limits:
+    if limits:
         if j == 2:
-            lo, hi, u_lo, u_hi = limit_bounds_angle(x[0], q_target, rate, A.lead[j],
-                                                    A.side_rule)
+            lo, hi, u_lo, u_hi = limit_bounds_angle(x[0], q_target, rate, lead, side_rule)
         else:
-            lo, hi, u_lo, u_hi = limit_bounds(q_target, rate, A.lead[j], A.side_rule, 0.0)
+            lo, hi, u_lo, u_hi = limit_bounds(q_target, rate, lead, side_rule, 0.0)
         # passive: a bound stops its joint but never drives it. A bound that the swimmer
         # moves toward the joint is held for the step (its impacts and sticking see a
         # bound at rest, so it does no work on the joint); at the next step it is where
@@ -114,17 +135,16 @@ def _drive_joint(j, t, h, tau, x, q_target, rate, A, duty, seg, work, acc, en, x
     t_seg = 0.0
     for s in range(n):
         dur = seg[s, 0]
-        V = seg[s, 1] * A.v_supply
+        V = seg[s, 1] * v_supply
         for k in range(N_LIMIT_ENERGIES):
             en[k] = 0.0
-        M, G_t, G_b, R, L = A.M_eff[j], A.G_t[j], A.G_b[j], A.resistance, A.inductance
-        if A.limits and may_reach_bound(x, V, dur, lo + u_lo * t_seg, u_lo, hi + u_hi * t_seg,
-                                        u_hi, M, G_b / G_t * M, G_t, G_b, R, L):
-            limited_segment(x, V, dur, t_seg, lo, u_lo, hi, u_hi, A.restitution[j],
-                            A.t_contact[j], M, G_t, G_b, R, L, en, xt, work)
+        if limits and may_reach_bound(x, V, dur, lo + u_lo * t_seg, u_lo, hi + u_hi * t_seg,
+                                      u_hi, M, G_b / G_t * M, G_t, G_b, R, L):
+            limited_segment(x, V, dur, t_seg, lo, u_lo, hi, u_hi, restitution, t_contact, M,
+                            G_t, G_b, R, L, en, xt, work)
         elif abs(dur - h) <= 1e-12 * h:  # a free full step: the precomputed map
-            en[0], en[1], en[2] = joint_propagate_mapped(x, V, dur, A.Phi[j], A.g[j], M, G_t,
-                                                         G_b, R, L, 0.0, 0.0, x)
+            en[0], en[1], en[2] = joint_propagate_mapped(x, V, dur, Phi, g, M, G_t, G_b, R, L,
+                                                         0.0, 0.0, x)
         else:
             en[0], en[1], en[2] = joint_propagate(x, V, dur, M, G_t, G_b, R, L, 0.0, 0.0, 0.0,
                                                   x, work)
@@ -291,13 +311,17 @@ def advance(S, n_steps, every, H, m, phase0, spec, spec_end, P, W, A, N, NW, R, 
     q_target, q_start, q_mid, q_cmd = np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(3)
     rate, en, xt = np.zeros(3), np.zeros(N_LIMIT_ENERGIES), np.zeros(3)
     cgains = A.gains[0:5].copy()
+    C = drive_consts(A)
+    M_eff, G_t, G_b, e_rest, t_contact, lead = (A.M_eff, A.G_t, A.G_b, A.restitution,
+                                                A.t_contact, A.lead)
+    table, types, base, R_mount = A.table, A.types, A.base, A.R_mount
     rows = 0
     while True:
         step = S.step[0]
         t0 = step * H
         for i in range(3):
             q_start[i] = joints[i, 0]
-        _magnet_pose(A, q_start, T, spec.centre, spec.R_mag)
+        _magnet_pose_of(table, types, base, R_mount, q_start, T, spec.centre, spec.R_mag)
         n_contact = swimmer_rhs(t0, y, phase0, spec, P, W, B, G, H, v, k4[0])
         gap = surface_gap(P, W) if P.wall else np.inf
         have_chol = False
@@ -376,13 +400,18 @@ def advance(S, n_steps, every, H, m, phase0, spec, spec_end, P, W, A, N, NW, R, 
                                         cgains)
             for j in range(3):
                 S.v_int[j] += _drive_joint(j, t, h, S.tau[j], joints[j], q_target[j],
-                                           rate[j], A, S.duty, seg, work, acc, en, xt)
+                                           rate[j], C, M_eff[j], G_t[j], G_b[j], e_rest[j],
+                                           t_contact[j], lead[j], A.Phi[j], A.g[j], S.duty,
+                                           seg, work, acc, en, xt)
             S.v_int[3] += h
         # remaining RK4 stages with the magnet at its mid- and end-of-step poses
         for i in range(3):
             q_mid[i] = 0.5 * (q_start[i] + joints[i, 0])
-        _magnet_pose(A, q_mid, T, spec.centre, spec.R_mag)
-        _magnet_pose(A, joints[:, 0], T, spec_end.centre, spec_end.R_mag)
+        _magnet_pose_of(table, types, base, R_mount, q_mid, T, spec.centre, spec.R_mag)
+        for i in range(3):
+            q_mid[i] = joints[i, 0]  # the end-of-step pose (a contiguous copy, no view)
+        _magnet_pose_of(table, types, base, R_mount, q_mid, T, spec_end.centre,
+                        spec_end.R_mag)
         previous = body_yaw(y[3:7])
         rk4_finish(t0, y, H, phase0, spec, spec_end, P, W, B, G, v, k4, ytmp)
         if N.enabled:
