@@ -87,3 +87,15 @@ def test_two_processes_on_an_empty_cache_compile_once(tmp_path):
     assert counts[0] == 0 and counts[1] > 20
     marker = json.loads(next(tmp_path.glob("mtbsim-*-swimmer-*.ready")).read_text())
     assert marker["compilations"] == counts[1]
+
+
+def test_the_collector_thresholds_are_raised_for_the_kernels_and_restored():
+    import gc
+
+    before = gc.get_threshold()
+    with pytest.raises(RuntimeError), kernels._fewer_collections():
+        assert gc.get_threshold() == kernels.GC_THRESHOLD
+        raise RuntimeError
+    assert gc.get_threshold() == before
+    kernels.ensure_compiled([mtbsim.load_scenario("paper-i")], quiet=True)
+    assert gc.get_threshold() == before

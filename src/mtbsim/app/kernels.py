@@ -15,6 +15,7 @@ when stderr is a file, and one line at the end.
 """
 
 import contextlib
+import gc
 import json
 import os
 import sys
@@ -33,6 +34,12 @@ COMPILATIONS = {"closed-loop": 142, "swimmer": 70}
 """numba compilations (functions and specialisations) of a cold one-step run of one
 mode alone, counted on numba's compile events (the closed loop's measured, the
 swimmer's an estimate); the scale of the progress."""
+
+GC_THRESHOLD = (50_000, 20, 100)
+"""Python's cyclic garbage collector's thresholds while kernels compile or load: numba's
+compiler allocates millions of short-lived objects beside some 2e5 long-lived ones, and
+at the default first threshold (700) the collections took 14 % of the compilation's
+CPU time (docs/performance.md; peak memory +3 %)."""
 
 FURTHER = (20, 8)
 """Seconds and compilations that a second mode adds after the first (they share most
@@ -135,6 +142,17 @@ class CompileProgress:
 
 
 @contextlib.contextmanager
+def _fewer_collections():
+    """Python's garbage collector at :data:`GC_THRESHOLD` for the block."""
+    before = gc.get_threshold()
+    gc.set_threshold(*GC_THRESHOLD)
+    try:
+        yield
+    finally:
+        gc.set_threshold(*before)
+
+
+@contextlib.contextmanager
 def _counting(progress: CompileProgress):
     from numba.core import event
 
@@ -177,6 +195,11 @@ def ensure_compiled(scenarios, quiet: bool = False, stream=None) -> float:
     kernels from the cache under the lock (0 when the marker said they were cached or
     they were loaded already); waiting for another process's compilation is included.
     """
+    with _fewer_collections():
+        return _ensure_compiled(scenarios, quiet, stream)
+
+
+def _ensure_compiled(scenarios, quiet, stream) -> float:
     first = {s.mode: s for s in scenarios if not _loaded(s.mode)}
     cold = [m for m in first if not _marker(m).exists()]
     for mode in first.keys() - set(cold):  # warm: load without the lock
