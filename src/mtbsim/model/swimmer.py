@@ -153,30 +153,38 @@ def swimmer_resistance(r, q, phase, P, W):
     (:func:`~mtbsim.physics.hydro.calibrated.calibrated_resistance`, scaled by ``mu``
     and the tail rate).
     """
-    R = W.R
+    _resistance(r, q, phase, P, W.R, W.K, W.Kt, W.prop, W.points, W.hydro)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _resistance(r, q, phase, P, R, K, Kt, prop, points, hydro):
+    """:func:`swimmer_resistance` into the workspace arrays it sets, passed one by one:
+    an inlined call binds (and reference-counts) every array of its arguments, and
+    ``Workspace`` holds 13."""
     quat_to_matrix(q, R)
     height = r[2] - P.z_wall
     if P.hydro_model == HYDRO_CALIBRATED:
         # the segment positions for the contact springs
         tail_midpoints_lab(r, R, phase, P.helix_radius, P.pitch, P.tail_length, P.a,
-                           P.chirality, P.n_segments, W.points)
+                           P.chirality, P.n_segments, points)
         calibrated_resistance(P.table, P.free, P.log_gaps, P.pitches, P.a, P.b, P.r_env,
-                              P.tail_end, R, height if P.wall else np.inf, phase, W.hydro,
-                              W.K, W.prop)
+                              P.tail_end, R, height if P.wall else np.inf, phase, hydro,
+                              K, prop)
         scale = P.mu * P.tail_rate  # the table is per unit viscosity and tail rate
+        mu = P.mu
         for i in range(6):
-            W.prop[i] *= scale
+            prop[i] *= scale
             for j in range(6):
-                W.K[i, j] *= P.mu
+                K[i, j] *= mu
     else:
         # the RFT tail also gives the segment positions used by the contact springs
         tail_resistance_lab(r, R, phase, P.helix_radius, P.pitch, P.tail_length,
                             P.filament_radius, P.a, P.chirality, P.tail_rate, P.n_segments,
-                            P.mu, P.wall, P.z_wall, P.rft_model, W.Kt, W.prop, W.points)
-        head_resistance_lab(P.a, P.b, P.r_eq, P.mu, R, height, P.wall, W.K)
+                            P.mu, P.wall, P.z_wall, P.rft_model, Kt, prop, points)
+        head_resistance_lab(P.a, P.b, P.r_eq, P.mu, R, height, P.wall, K)
         for i in range(6):
             for j in range(6):
-                W.K[i, j] += W.Kt[i, j]
+                K[i, j] += Kt[i, j]
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -221,7 +229,7 @@ def swimmer_velocity(r, q, phase, B, G, P, W, h_implicit, v):
     and the tail rate).
     """
     R = W.R
-    swimmer_resistance(r, q, phase, P, W)
+    _resistance(r, q, phase, P, R, W.K, W.Kt, W.prop, W.points, W.hydro)
     for i in range(6):
         W.F[i] = W.prop[i]
     # magnetic force and torque on the moment along body +x (eq. 4)
@@ -234,7 +242,7 @@ def swimmer_velocity(r, q, phase, B, G, P, W, h_implicit, v):
     W.F[2] += net_weight(P.volume, P.rho_body, P.rho_fluid, P.g)
     n_contact = 0
     if P.wall:
-        n_contact = _add_contacts(r, R, P, W, h_implicit)
+        n_contact = _add_contacts(r, R, P, W.low, W.points, W.active, W.F, W.K, h_implicit)
     solve_spd(W.K, W.F, W.chol, v)
     if n_contact > 0 and P.c_contact > 0.0:
         # physical damper only where the penetration grows (eq. 7): one re-solve
@@ -278,31 +286,32 @@ def surface_gap(P, W):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _add_contact(pt, depth, r, P, W, c_imp):
-    add_normal_force(pt, r, P.k_contact * depth, W.F)
+def _add_contact(pt, depth, r, k_contact, c_imp, F, K):
+    add_normal_force(pt, r, k_contact * depth, F)
     if c_imp > 0.0:
-        add_normal_damper(pt, r, c_imp, W.K)
+        add_normal_damper(pt, r, c_imp, K)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _add_contacts(r, R, P, W, h_implicit):
+def _add_contacts(r, R, P, low, points, active, F, K, h_implicit):
     """Penalty springs (and their implicit dampers) at the head and tail samples.
 
     Only penetrating samples are touched beyond a height comparison (this runs at
-    every evaluation, almost always without contact).
+    every evaluation, almost always without contact). The workspace arrays come one by
+    one (:func:`_resistance`).
     """
-    ellipsoid_lowest_point(r, R, P.a, P.b, W.low)
+    ellipsoid_lowest_point(r, R, P.a, P.b, low)
     n = 0
     c_imp = P.k_contact * h_implicit
     for s in range(P.n_segments):
-        d = penetration(W.points[s, 2], P.filament_radius, P.z_wall)
-        W.active[s] = d > 0.0
+        d = penetration(points[s, 2], P.filament_radius, P.z_wall)
+        active[s] = d > 0.0
         if d > 0.0:
-            _add_contact(W.points[s], d, r, P, W, c_imp)
+            _add_contact(points[s], d, r, P.k_contact, c_imp, F, K)
             n += 1
-    d = penetration(W.low[2], 0.0, P.z_wall)
-    W.active[P.n_segments] = d > 0.0
+    d = penetration(low[2], 0.0, P.z_wall)
+    active[P.n_segments] = d > 0.0
     if d > 0.0:
-        _add_contact(W.low, d, r, P, W, c_imp)
+        _add_contact(low, d, r, P.k_contact, c_imp, F, K)
         n += 1
     return n
