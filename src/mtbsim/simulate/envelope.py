@@ -10,11 +10,17 @@ filament well above its own radius: the range is the same clearance, stated for
 comparison. No wall: every pose.
 """
 
-from typing import NamedTuple
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
 from mtbsim.physics.hydro.calibrated import GAP_NODES, body_clearances
+
+if TYPE_CHECKING:
+    from mtbsim.model.swimmer_params import Swimmer, Wall
 
 
 class Envelope(NamedTuple):
@@ -29,7 +35,7 @@ class Envelope(NamedTuple):
     bound: float | None
 
 
-def make_envelope(swimmer, wall, model: str) -> Envelope:
+def make_envelope(swimmer: Swimmer, wall: Wall, model: str) -> Envelope:
     """The :class:`Envelope` of the Swimmer and Wall records and the hydro ``model``."""
     sw = swimmer
     return Envelope(model=model, wall=bool(wall.enabled), z_wall=wall.height,
@@ -51,7 +57,7 @@ class EnvelopeTracker:
         self.outside = 0
         self.min_clearance = np.inf
 
-    def update(self, chunk) -> None:
+    def update(self, chunk: Mapping[str, np.ndarray]) -> None:
         """Add a chunk's ``swimmer_position`` and ``swimmer_orientation`` rows."""
         pos, quat = chunk["swimmer_position"], chunk["swimmer_orientation"]
         self.n += len(pos)

@@ -10,16 +10,18 @@ nodes and a format version. Writing goes to a temporary file renamed into place,
 reader never sees half a table; a file that cannot be read is rebuilt.
 """
 
+from __future__ import annotations
+
 import hashlib
 import json
 import logging
 import multiprocessing
 import os
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from concurrent.futures import ProcessPoolExecutor
 from importlib import resources
 from pathlib import Path
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
@@ -37,6 +39,11 @@ from mtbsim.physics.hydro.calibrated import (
     tail_rotation,
 )
 from mtbsim.physics.hydro.stokeslets import extrapolated_problem
+
+if TYPE_CHECKING:
+    from mtbsim.model.hydro_params import Hydro
+    from mtbsim.model.scenario import Scenario
+    from mtbsim.model.swimmer_params import Swimmer
 
 logger = logging.getLogger(__name__)
 
@@ -60,7 +67,7 @@ class HydroTable(NamedTuple):
     pitches: np.ndarray
 
 
-def geometry_of(swimmer) -> dict:
+def geometry_of(swimmer: Swimmer) -> dict:
     """The shape parameters the table depends on, from a Swimmer record (SI)."""
     return {"a": swimmer.head_semi_major, "b": swimmer.head_semi_minor,
             "helix_radius": swimmer.helix_radius, "pitch": swimmer.helix_pitch,
@@ -112,7 +119,7 @@ def table_jobs(geometry: dict, resolution: int) -> list:
     return jobs
 
 
-def node_samples(job) -> np.ndarray:
+def node_samples(job: tuple[dict, int, float, float]) -> np.ndarray:
     """Tail-frame ``K`` and ``p`` (unit viscosity, SI) at the ``N_PSI`` angles of one
     job: (N_PSI, 42), the 36 entries of ``K`` row-major then ``p``."""
     geometry, resolution, clearance, pitch = job
@@ -258,7 +265,7 @@ def load_or_build(geometry: dict, resolution: int, workers: int = 2,
     return table
 
 
-def missing_tables(scenarios) -> list[tuple[dict, int]]:
+def missing_tables(scenarios: Iterable[Scenario]) -> list[tuple[dict, int]]:
     """The distinct ``(geometry, resolution)`` of ``scenarios`` whose calibrated table is
     neither shipped nor cached (one per shape: similar cells share a table)."""
     out = {}
@@ -276,7 +283,7 @@ class ReferenceNotStepped(HydroTableError):
     """``hydro.model = "reference"`` asked of a time-stepped run."""
 
 
-def hydro_table_for(hydro, swimmer):
+def hydro_table_for(hydro: Hydro, swimmer: Swimmer) -> HydroTable | None:
     """The calibration table a run of the Hydro and Swimmer records needs (None for
     ``rft``).
 

@@ -9,7 +9,12 @@ spin about the body axis, yaw rate, pitch rate and the drift in height, with the
 weight included and no field.
 """
 
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
 import numpy as np
+from numpy.typing import ArrayLike
 
 from mtbsim.model.swimmer import make_consts, make_workspace, swimmer_velocity
 from mtbsim.physics.gravity import STANDARD_GRAVITY, net_weight
@@ -18,8 +23,13 @@ from mtbsim.physics.linalg import quat_to_matrix
 from mtbsim.simulate.hydro_cache import geometry_of, load_or_build
 from mtbsim.simulate.orientation import quaternion_from_ypr
 
+if TYPE_CHECKING:
+    from mtbsim.model.scenario import Scenario
+    from mtbsim.physics.typing import FloatArray
 
-def reference_velocity(scenario, position, quaternion, phase, resolution=None):
+
+def reference_velocity(scenario: Scenario, position: ArrayLike, quaternion: ArrayLike,
+                       phase: float, resolution: int | None = None) -> FloatArray:
     """``[U; Omega]`` (lab, m/s and rad/s) of the force-free swimmer from the reference.
 
     The reference extrapolated in its resolution (``n`` and ``n + 2``,
@@ -41,7 +51,8 @@ def reference_velocity(scenario, position, quaternion, phase, resolution=None):
     return np.linalg.solve(K, F)
 
 
-def model_velocity(scenario, position, quaternion, phase, model):
+def model_velocity(scenario: Scenario, position: ArrayLike, quaternion: ArrayLike,
+                   phase: float, model: str) -> FloatArray:
     """``[U; Omega]`` from ``model`` = ``"rft"`` or ``"calibrated"`` (the stepper's
     :func:`~mtbsim.model.swimmer.swimmer_velocity`, no field)."""
     table = None
@@ -55,7 +66,8 @@ def model_velocity(scenario, position, quaternion, phase, model):
     return v
 
 
-def phase_averaged(scenario, height, model, n_phases=12, pitch=0.0):
+def phase_averaged(scenario: Scenario, height: float | None, model: str, n_phases: int = 12,
+                   pitch: float = 0.0) -> tuple[float, float, float, float, float]:
     """Phase-averaged ``(speed, spin, yaw rate, pitch rate, drift)`` at a centre height
     (m; ``None`` for bulk, no wall), heading along lab x at ``pitch`` (rad, nose up).
 

@@ -7,6 +7,7 @@ be held in memory); ``Run.metrics()`` gives the scalar summaries at the end.
 """
 
 from collections.abc import Iterator
+from typing import Any
 
 import numpy as np
 
@@ -94,7 +95,7 @@ class Run:
         The explicit state, advanced in place by ``chunks``.
     """
 
-    def __init__(self, system: System, chunk_rows: int = 8192, controller=None):
+    def __init__(self, system: System, chunk_rows: int = 8192, controller: Any = None):
         self.system = system
         self.chunk_rows = chunk_rows
         self.n_steps, self.every = system.n_steps, system.every

@@ -1,6 +1,7 @@
 """The output series of a run: names, dimensions, dtypes, units and descriptions, in the
 order the compiled kernels fill them, and the buffers they are filled into."""
 
+from collections.abc import Sequence
 from typing import NamedTuple
 
 import numpy as np
@@ -83,6 +84,6 @@ def step_counts(duration: float, dt: float, interval: float) -> tuple[int, int]:
     return max(1, round(duration / dt)), max(1, round(interval / dt))
 
 
-def make_buffers(series, rows):
+def make_buffers(series: Sequence[Series], rows: int) -> tuple[np.ndarray, ...]:
     """Zeroed output arrays for ``rows`` rows of each series."""
     return tuple(np.zeros((rows, *(_SIZES[d] for d in s.dims)), s.dtype) for s in series)

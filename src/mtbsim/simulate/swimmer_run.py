@@ -4,8 +4,10 @@ from typing import NamedTuple
 
 import numpy as np
 from numba import njit
+from numpy.typing import ArrayLike
 
-from mtbsim.model.swimmer import surface_gap
+from mtbsim.model.field import FieldSpec
+from mtbsim.model.swimmer import SwimmerConsts, Workspace, surface_gap
 from mtbsim.physics.linalg import wrap_angle
 from mtbsim.simulate.swimmer_step import (
     N_STATE,
@@ -13,7 +15,7 @@ from mtbsim.simulate.swimmer_step import (
     rk4_step,
     swimmer_rhs,
 )
-from mtbsim.simulate.thermal import thermal_kick
+from mtbsim.simulate.thermal import NoiseConsts, NoiseWork, thermal_kick
 
 
 class SwimmerState(NamedTuple):
@@ -25,7 +27,7 @@ class SwimmerState(NamedTuple):
     step: np.ndarray
 
 
-def init_state(y0) -> SwimmerState:
+def init_state(y0: ArrayLike) -> SwimmerState:
     """Initial state of a swimmer-alone run from ``y0 = [r, q]``."""
     y = np.array(y0, float)
     return SwimmerState(y=y, yaw=np.array([body_yaw(y[3:7])]), step=np.zeros(1, np.int64))
@@ -49,7 +51,9 @@ def _record(row, t, S, phase0, spec, P, W, B, G, v, dy, out):
 
 
 @njit(cache=True)
-def advance(S, n_steps, every, dt, phase0, spec, P, W, N, NW, out):
+def advance(S: SwimmerState, n_steps: int, every: int, dt: float, phase0: float,
+            spec: FieldSpec, P: SwimmerConsts, W: Workspace, N: NoiseConsts, NW: NoiseWork,
+            out: tuple[np.ndarray, ...]) -> tuple[int, bool]:
     """Advance a swimmer run until ``n_steps`` RK4 steps or ``out`` is full.
 
     ``out`` is a tuple of series (time, position, quaternion, yaw, field, velocity,

@@ -7,15 +7,18 @@ quaternion. The tail phase is not a state: ``phi(t) = phi_0 + Omega_tail t``.
 import numpy as np
 from numba import njit
 
-from mtbsim.model.field import field_at
-from mtbsim.model.swimmer import swimmer_velocity
+from mtbsim.model.field import FieldSpec, field_at
+from mtbsim.model.swimmer import SwimmerConsts, Workspace, swimmer_velocity
 from mtbsim.physics.linalg import quat_rate
+from mtbsim.physics.typing import FloatArray
 
 N_STATE = 7
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def swimmer_rhs(t, y, phase0, spec, P, W, B, G, h_implicit, v, dy):
+def swimmer_rhs(t: float, y: FloatArray, phase0: float, spec: FieldSpec, P: SwimmerConsts,
+                W: Workspace, B: FloatArray, G: FloatArray, h_implicit: float, v: FloatArray,
+                dy: FloatArray) -> int:
     """``dy/dt`` of the swimmer state at ``t``; also leaves ``v``, ``B``, ``G`` set.
 
     Returns the number of wall contact points.
@@ -31,7 +34,9 @@ def swimmer_rhs(t, y, phase0, spec, P, W, B, G, h_implicit, v, dy):
 
 
 @njit(cache=True, error_model="numpy")
-def rk4_step(t, y, dt, phase0, spec, P, W, B, G, v, k, ytmp):
+def rk4_step(t: float, y: FloatArray, dt: float, phase0: float, spec: FieldSpec,
+             P: SwimmerConsts, W: Workspace, B: FloatArray, G: FloatArray, v: FloatArray,
+             k: FloatArray, ytmp: FloatArray) -> None:
     """Advance ``y`` in place by one RK4 step of length ``dt`` (s).
 
     ``k`` (4, 7) and ``ytmp`` (7,) are scratch. The quaternion is renormalised.
@@ -42,7 +47,9 @@ def rk4_step(t, y, dt, phase0, spec, P, W, B, G, v, k, ytmp):
 
 
 @njit(cache=True, error_model="numpy")
-def rk4_finish(t, y, dt, phase0, spec_mid, spec_end, P, W, B, G, v, k, ytmp):
+def rk4_finish(t: float, y: FloatArray, dt: float, phase0: float, spec_mid: FieldSpec,
+               spec_end: FieldSpec, P: SwimmerConsts, W: Workspace, B: FloatArray,
+               G: FloatArray, v: FloatArray, k: FloatArray, ytmp: FloatArray) -> None:
     """Stages 2-4 of classical RK4 and the update, given ``k[0] = f(t, y)``.
 
     The field source may differ between the stages (the magnet moves): stages 2 and 3
@@ -64,7 +71,7 @@ def rk4_finish(t, y, dt, phase0, spec_mid, spec_end, P, W, B, G, v, k, ytmp):
 
 
 @njit(cache=True, error_model="numpy")
-def yaw_rate(q, omega):
+def yaw_rate(q: FloatArray, omega: FloatArray) -> float:
     """Rate of change of :func:`body_yaw`, rad/s, for the lab angular velocity ``omega``.
 
     With the body axis ``e`` in the lab, ``de/dt = omega x e`` and
@@ -80,7 +87,7 @@ def yaw_rate(q, omega):
 
 
 @njit(cache=True, error_model="numpy")
-def body_yaw(q):
+def body_yaw(q: FloatArray) -> float:
     """Yaw of the body axis (body +x) in the lab, rad in (-pi, pi]."""
     w, x, y, z = q[0], q[1], q[2], q[3]
     return np.arctan2(2.0 * (x * y + w * z), 1.0 - 2.0 * (y * y + z * z))

@@ -11,7 +11,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from mtbsim.model.swimmer import body_gap, make_workspace, swimmer_resistance
+from mtbsim.model.swimmer import SwimmerConsts, body_gap, make_workspace, swimmer_resistance
 from mtbsim.physics.brownian import (
     BOLTZMANN,
     brownian_displacement,
@@ -19,6 +19,7 @@ from mtbsim.physics.brownian import (
     rotate_quaternion,
 )
 from mtbsim.physics.linalg import cholesky_lower, cholesky_solve
+from mtbsim.physics.typing import FloatArray
 
 STREAM_THERMAL = 0
 STREAM_RFD = 1
@@ -48,21 +49,22 @@ class NoiseWork(NamedTuple):
     W: tuple
 
 
-def make_noise(enabled: bool, temperature: float, seed: int, P) -> NoiseConsts:
+def make_noise(enabled: bool, temperature: float, seed: int, P: SwimmerConsts) -> NoiseConsts:
     """Noise constants: on or off, at ``temperature`` (K), keyed by ``seed``, the length
     scale of the swimmer constants ``P``."""
     return NoiseConsts(enabled=bool(enabled), kT=BOLTZMANN * temperature,
                        seed=np.uint64(seed % 2**64), delta=RFD_DELTA, length=P.b)
 
 
-def noise_work(P) -> NoiseWork:
+def noise_work(P: SwimmerConsts) -> NoiseWork:
     """Scratch of the thermal increment for the swimmer constants ``P``."""
     return NoiseWork(L0=np.zeros((6, 6)), L1=np.zeros((6, 6)), vec=np.zeros((6, 6)),
                      yt=np.zeros(7), W=make_workspace(P))
 
 
 @njit(cache=True, error_model="numpy")
-def thermal_kick(y, dt, step, phase, P, N, NW, have_L0):
+def thermal_kick(y: FloatArray, dt: float, step: int, phase: float, P: SwimmerConsts,
+                 N: NoiseConsts, NW: NoiseWork, have_L0: bool) -> None:
     """Add the thermal increment of swimmer step ``step`` to ``y = [r, q]`` in place.
 
     Parameters
