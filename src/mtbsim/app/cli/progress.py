@@ -10,6 +10,7 @@ summary line. ``quiet`` silences both. The bars are fed through callbacks
 import logging
 import sys
 import time
+from typing import TextIO
 
 DELAY = 2.0
 """Seconds of work before a bar (or the final summary line) is shown."""
@@ -61,8 +62,8 @@ class RunProgress:
         caller prints its own line for the run).
     """
 
-    def __init__(self, name: str, duration: float, quiet: bool = False, stream=None,
-                 summary: bool = True):
+    def __init__(self, name: str, duration: float, quiet: bool = False,
+                 stream: TextIO | None = None, summary: bool = True):
         self.name, self.duration, self.quiet = name, duration, quiet
         self.summary = summary
         self.stream = sys.stderr if stream is None else stream
@@ -104,7 +105,8 @@ class RunProgress:
 class BatchProgress:
     """Progress of a batch of runs: runs finished, ETA."""
 
-    def __init__(self, total: int, what: str = "runs", quiet: bool = False, stream=None):
+    def __init__(self, total: int, what: str = "runs", quiet: bool = False,
+                 stream: TextIO | None = None):
         self.total, self.what, self.quiet = total, what, quiet
         self.stream = sys.stderr if stream is None else stream
         self.start = time.perf_counter()

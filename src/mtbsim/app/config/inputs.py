@@ -9,12 +9,14 @@ hypercube and transform it. Errors are :class:`ConfigError` naming the key.
 import math
 import re
 from dataclasses import dataclass
+from typing import Any
 
 from pydantic import BaseModel
 
 from mtbsim.app.config.errors import ConfigError
 from mtbsim.model.scenario import Scenario
 from mtbsim.model.units import DIMENSIONS, to_si, udunits
+from mtbsim.physics.typing import FloatArray
 
 DISTRIBUTIONS = ("uniform", "loguniform", "normal", "lognormal", "truncnormal")
 """Distributions of a varied input."""
@@ -59,7 +61,7 @@ class Distribution:
             return self.params["low"], self.params["high"]
         return float(self.ppf(1e-3)), float(self.ppf(1 - 1e-3))
 
-    def ppf(self, u):
+    def ppf(self, u: float | FloatArray) -> float | FloatArray:
         """Inverse cumulative distribution at ``u`` in [0, 1] (array or float)."""
         from scipy import stats
 
@@ -107,7 +109,7 @@ def _check_keys(table: dict, allowed: set, where: str) -> None:
                   f"unknown key (known: {', '.join(sorted(allowed))})")
 
 
-def lookup(scenario: Scenario, key: str):
+def lookup(scenario: Scenario, key: str) -> Any:
     """The value at a dotted key of a resolved scenario; KeyError if it has none."""
     node = scenario
     for part in key.split("."):
@@ -207,7 +209,7 @@ def _random_input(key, spec, where, base_value, unit, dim) -> Input:
     return Input(key, unit, base_value, distribution=dist)
 
 
-def distribution_input(base: Scenario, key: str, spec, where: str,
+def distribution_input(base: Scenario, key: str, spec: object, where: str,
                        value: tuple | None = None) -> Input:
     """One input drawn from a distribution table (as a study's ``[inputs]`` entry), for
     other tables that take the same syntax (``[population.vary]``).

@@ -14,6 +14,7 @@ import itertools
 import textwrap
 import types
 import typing
+from collections.abc import Iterable
 from functools import cache
 from typing import Literal, NamedTuple
 
@@ -88,7 +89,7 @@ def _child(model, name: str, tag: str | None = None):
     return records[0] if len(records) == 1 else None
 
 
-def record_at(loc) -> tuple[list[str], type | None, bool]:
+def record_at(loc: Iterable[int | str]) -> tuple[list[str], type | None, bool]:
     """Follow a pydantic error location through the records.
 
     Returns the location as the user writes the key (without union tags), the record
@@ -112,7 +113,7 @@ def record_at(loc) -> tuple[list[str], type | None, bool]:
     return path, holder, model is not None
 
 
-def suggest(name: str, valid) -> str:
+def suggest(name: str, valid: Iterable[str]) -> str:
     """A ``did you mean`` clause for ``name`` among ``valid`` (empty when none is close)."""
     close = difflib.get_close_matches(name, list(valid), n=1, cutoff=0.6)
     return f"did you mean {close[0]!r}? " if close else ""

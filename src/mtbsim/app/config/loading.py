@@ -243,7 +243,7 @@ def _expand_gain_set(tree: dict) -> None:
             control["gains"] = dict(zip(Gains.model_fields, GAIN_SETS[name], strict=True))
 
 
-def load_scenario(name_or_path: str | Path, **overrides) -> Scenario:
+def load_scenario(name_or_path: str | Path, **overrides: object) -> Scenario:
     """Load a preset or TOML scenario, apply overrides and validate it.
 
     Parameters

@@ -15,11 +15,17 @@ Three panels, redrawn per frame on one matplotlib figure (Agg, no pyplot):
 mp4 is written through imageio-ffmpeg (H.264; the ``animate`` extra), GIF through Pillow.
 """
 
+from __future__ import annotations
+
 from pathlib import Path
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.patches import Ellipse, Polygon
+
+if TYPE_CHECKING:
+    from mtbsim.model.scenario import Scenario
 
 UM, MM = 1e6, 1e3
 SIZE = (10.24, 5.76)
@@ -218,13 +224,36 @@ class _Scene:
         return np.asarray(self.fig.canvas.buffer_rgba())[:, :, :3].copy()
 
 
-def render(result, path: Path, speed: float = 1.0, fps: int = 25) -> int:
+class SeriesRun(Protocol):
+    """What the animation reads of a run (a :class:`mtbsim.app.results.result.Result`
+    is one): its named series and its resolved scenario."""
+
+    scenario: Scenario
+
+    def series(self) -> dict:
+        """The named time series (SI arrays by series name)."""
+        ...
+
+
+class FrameScene(Protocol):
+    """A scene :func:`write_frames` records: the times ``t`` (s), the figure ``fig`` it
+    draws on, and ``draw(t)``, the RGB frame at time ``t``."""
+
+    t: np.ndarray
+    fig: Figure
+
+    def draw(self, t: float) -> np.ndarray:
+        """The RGB array of the frame at ``t`` (s)."""
+        ...
+
+
+def render(result: SeriesRun, path: Path, speed: float = 1.0, fps: int = 25) -> int:
     """Write the animation of ``result`` to ``path`` (.mp4 or .gif); returns the number
     of frames."""
     return write_frames(_Scene(result), path, speed, fps)
 
 
-def write_frames(scene, path: Path, speed: float = 1.0, fps: int = 25) -> int:
+def write_frames(scene: FrameScene, path: Path, speed: float = 1.0, fps: int = 25) -> int:
     """Write the frames ``scene.draw(t)`` (RGB arrays of ``scene.fig``) over the times
     ``scene.t`` to ``path`` (.mp4 or .gif); returns the number of frames."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg

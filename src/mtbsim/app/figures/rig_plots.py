@@ -10,15 +10,21 @@
   (:func:`mtbsim.control.guidance.path_project`, as the run's metrics).
 """
 
+from __future__ import annotations
+
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from mtbsim.app.figures.axes import MAX_POINTS, UM, _legend, _line, _save, _subplots, _title
 from mtbsim.model.guidance_params import PathReference, TargetReference, path_polyline
 
+if TYPE_CHECKING:
+    from mtbsim.model.scenario import Scenario
 
-def rig_figure(series: dict, scenario, out: Path, fmt: str = "png",
+
+def rig_figure(series: dict, scenario: Scenario, out: Path, fmt: str = "png",
                dpi: float = 100) -> list[Path]:
     """Write ``rig_topview.<fmt>`` and ``rig_errors.<fmt>`` for a closed-loop run with
     a rig; returns the files written."""

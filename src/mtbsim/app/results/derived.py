@@ -14,8 +14,9 @@ from mtbsim.app.results.result import OutputError, record_files
 from mtbsim.app.results.saved import atomic, load_result, output_path
 
 
-def plot_saved(directory, out=None, fmt: str = "png", dpi: float = 100,
-               inset=None, force: bool = False) -> list[Path]:
+def plot_saved(directory: str | Path, out: str | Path | None = None, fmt: str = "png",
+               dpi: float = 100, inset: tuple[float, float] | None = None,
+               force: bool = False) -> list[Path]:
     """Redraw every figure of a saved result folder (``mtbsim plot``) into ``out``
     (default: the folder itself) without simulating.
 
@@ -38,8 +39,8 @@ def plot_saved(directory, out=None, fmt: str = "png", dpi: float = 100,
     return files
 
 
-def animate(directory, out=None, speed: float = 1.0, fps: int = 25,
-            force: bool = False) -> str:
+def animate(directory: str | Path, out: str | Path | None = None, speed: float = 1.0,
+            fps: int = 25, force: bool = False) -> str:
     """Render the animation of the result folder ``directory`` (``mtbsim animate``)."""
     if not speed > 0 or fps < 1:
         raise ConfigError("--speed must be positive and --fps at least 1")
@@ -57,7 +58,8 @@ def animate(directory, out=None, speed: float = 1.0, fps: int = 25,
     return f"{frames} frames ({frames / fps:.3g} s at {fps} fps) -> {path}"
 
 
-def write_report(directory, out=None, force: bool = False) -> Path:
+def write_report(directory: str | Path, out: str | Path | None = None,
+                 force: bool = False) -> Path:
     """Write the HTML report of the result folder ``directory`` to ``out`` (default:
     ``directory/report.html``); an existing file is kept unless ``force``."""
     directory = Path(directory)

@@ -24,11 +24,13 @@ netcdf package), as well as xarray and h5py:
   run's own (scenario as TOML text, version, seed, provenance).
 """
 
+from __future__ import annotations
+
 import json
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping, Sequence
 from datetime import UTC, datetime
 from pathlib import Path
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 import h5netcdf
 import h5py
@@ -38,6 +40,9 @@ from mtbsim import __version__
 from mtbsim.app.config.loading import scenario_to_toml
 from mtbsim.model.scenario import Scenario
 from mtbsim.simulate.series import COORDS, TIME, Series
+
+if TYPE_CHECKING:
+    import xarray as xr
 
 CONVENTIONS = "CF-1.11"
 
@@ -108,7 +113,7 @@ def global_attributes(attrs: dict) -> dict:
             **attrs}
 
 
-def netcdf_attribute(value):
+def netcdf_attribute(value: object) -> np.ndarray | np.generic:
     """An attribute value in a type every netCDF client reads.
 
     Text becomes NC_CHAR (an HDF5 fixed-length UTF-8 string; the empty text one NUL),
@@ -190,7 +195,8 @@ def _write(path: Path, layout: list[Variable], chunks, attrs: dict,
             n += rows
 
 
-def dataset_from_chunks(series, chunks, attrs: dict):
+def dataset_from_chunks(series: Sequence[Series], chunks: Iterable[Mapping[str, np.ndarray]],
+                        attrs: dict) -> xr.Dataset:
     """Concatenate run chunks into one in-memory :class:`xarray.Dataset` in the file's
     layout (global attributes included)."""
     import xarray as xr
@@ -210,7 +216,8 @@ def dataset_from_chunks(series, chunks, attrs: dict):
     return xr.Dataset(variables_, coords=coords, attrs=global_attributes(attrs))
 
 
-def stream_to_netcdf(path: Path, series, chunks, attrs: dict) -> None:
+def stream_to_netcdf(path: Path, series: Iterable[Series],
+                     chunks: Iterable[Mapping[str, np.ndarray]], attrs: dict) -> None:
     """Write run chunks to ``path`` (NetCDF-4 via HDF5) as they arrive.
 
     The time dimension is unlimited and grows with each chunk, so only one chunk is
@@ -219,7 +226,7 @@ def stream_to_netcdf(path: Path, series, chunks, attrs: dict) -> None:
     _write(Path(path), variables(series), chunks, global_attributes(attrs))
 
 
-def write_dataset(dataset, path: Path) -> None:
+def write_dataset(dataset: xr.Dataset, path: Path) -> None:
     """Write an in-memory dataset of :func:`dataset_from_chunks` to ``path`` in the same
     layout as :func:`stream_to_netcdf` (its global attributes as they are)."""
     names = [TIME.name, *dataset.data_vars]

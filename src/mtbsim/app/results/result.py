@@ -20,6 +20,8 @@ Saving follows three rules:
 Folders and files are created with the user's umask.
 """
 
+from __future__ import annotations
+
 import contextlib
 import ctypes
 import fcntl
@@ -28,11 +30,16 @@ import os
 import re
 import secrets
 import shutil
+from collections.abc import Collection, Iterator
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from mtbsim import __version__
 from mtbsim.app.config.loading import build_scenario, scenario_to_toml
 from mtbsim.model.scenario import Scenario
+
+if TYPE_CHECKING:
+    import xarray as xr
 
 NETCDF_ENGINE = "h5netcdf"
 
@@ -92,7 +99,7 @@ def _make_parent(target: Path) -> None:
 
 
 @contextlib.contextmanager
-def lock(directory: str | Path):
+def lock(directory: str | Path) -> Iterator[None]:
     """Hold the lock of a result folder: the lock file ``.NAME.lock`` beside it.
 
     The lock is an ``flock`` on that file, released by the system if the process dies;
@@ -174,7 +181,7 @@ def check_target(directory: str | Path, overwrite: bool = False) -> None:
                           f"({', '.join(extra)}); not replaced")
 
 
-def record_files(folder: str | Path, names) -> None:
+def record_files(folder: str | Path, names: Collection[str]) -> None:
     """Add files that mtbsim wrote into a result folder after the run (``plot``,
     ``export``, ``animate``, ``report``) to its marker, so that ``--force`` may replace
     the folder; a folder without a valid marker is left alone."""
@@ -231,7 +238,7 @@ def _move_in(folder: Path, target: Path) -> None:
 
 
 @contextlib.contextmanager
-def staged(directory: str | Path, overwrite: bool = False):
+def staged(directory: str | Path, overwrite: bool = False) -> Iterator[Path]:
     """Yield a scratch folder to write a result into; move it to ``directory`` at the end.
 
     Call it holding :func:`lock`. The target is checked (:func:`check_target`) before
@@ -278,7 +285,7 @@ class Result:
         (:func:`mtbsim.app.run.provenance.run_information`); empty when unknown.
     """
 
-    def __init__(self, dataset, metrics: dict, scenario: Scenario,
+    def __init__(self, dataset: xr.Dataset | None, metrics: dict, scenario: Scenario,
                  path: Path | None = None, provenance: dict | None = None):
         self._dataset = dataset
         self._path = None if path is None else Path(path)
@@ -287,7 +294,7 @@ class Result:
         self.provenance = {} if provenance is None else provenance
 
     @property
-    def dataset(self):
+    def dataset(self) -> xr.Dataset:
         """The time series as an :class:`xarray.Dataset`."""
         if self._dataset is None:
             import xarray as xr
@@ -356,7 +363,7 @@ class Result:
         return Path(directory)
 
     @classmethod
-    def load(cls, directory: str | Path) -> "Result":
+    def load(cls, directory: str | Path) -> Result:
         """Read a saved result back."""
         import tomllib
 

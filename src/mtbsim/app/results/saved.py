@@ -1,17 +1,24 @@
 """Reading a saved result folder and writing files derived from it (plot, export,
 animate, report): one-line errors, no half-written files, no silent overwrites."""
 
+from __future__ import annotations
+
 import os
 import secrets
+from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from mtbsim.app.config.loading import ConfigError
+
+if TYPE_CHECKING:
+    from mtbsim.app.results.result import Result
 
 RESULT_FILES = ("result.nc", "metrics.json", "scenario.toml")
 
 
-def load_result(directory):
+def load_result(directory: str | Path) -> Result:
     """:class:`~mtbsim.app.results.result.Result` of a saved folder; ConfigError if it is none."""
     from mtbsim.app.results.result import Result
 
@@ -29,7 +36,8 @@ def load_result(directory):
     return Result.load(directory)
 
 
-def output_path(path, default: Path, suffixes: tuple[str, ...], force: bool) -> Path:
+def output_path(path: str | Path | None, default: Path, suffixes: tuple[str, ...],
+                force: bool) -> Path:
     """The file to write: ``path`` or ``default``, with an allowed suffix; an existing
     file is an error unless ``force``."""
     path = Path(default if path is None else path)
@@ -43,7 +51,7 @@ def output_path(path, default: Path, suffixes: tuple[str, ...], force: bool) -> 
 
 
 @contextmanager
-def atomic(path: Path):
+def atomic(path: Path) -> Iterator[Path]:
     """Yield a temporary path beside ``path``, moved onto it when the block succeeds
     (removed when it fails): readers never see a half-written file. A file written into
     a result folder is added to its marker (``mtbsim run --force`` may replace it)."""
