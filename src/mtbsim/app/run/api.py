@@ -3,8 +3,10 @@
 import math
 import os
 import time
+from collections.abc import Callable, Iterable
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
+from typing import Any
 
 import h5netcdf
 import numpy as np
@@ -54,7 +56,8 @@ def _reporting(chunks, progress):
 
 
 def simulate(scenario: Scenario | str | Path, stream_to: str | Path | None = None,
-             controller=None, progress=None, *, compile_s: float | None = None) -> Result:
+             controller: Any = None, progress: Callable[[float], None] | None = None, *,
+             compile_s: float | None = None) -> Result:
     """Run a scenario and return its :class:`~mtbsim.app.results.result.Result`.
 
     Parameters
@@ -135,8 +138,9 @@ def expected_wall_time(scenario: Scenario, steps: int = 2000) -> float:
     return (time.perf_counter() - start) * n_steps / steps
 
 
-def simulate_many(scenarios, workers: int | None = None, keep_series: bool = True,
-                  progress=None) -> list:
+def simulate_many(scenarios: Iterable[Scenario | str | Path], workers: int | None = None,
+                  keep_series: bool = True,
+                  progress: Callable[[int], None] | None = None) -> list:
     """Run several scenarios on every core (one process per core).
 
     Parameters

@@ -4,12 +4,13 @@ import importlib
 import inspect
 import sys
 from pathlib import Path
+from typing import Any
 
 from mtbsim.app.config.loading import ConfigError
 from mtbsim.model.scenario import Scenario
 
 
-def load_controller(scenario: Scenario):
+def load_controller(scenario: Scenario) -> Any:
     """Import and instantiate the controller named by ``control.controller``.
 
     The class is looked up as ``module:attribute`` (the module importable from the

@@ -29,7 +29,8 @@ class Plant(_Plant):
         :meth:`reset` starts from it).
     """
 
-    def __init__(self, scenario: Scenario | str | Path, record: bool = False, **overrides):
+    def __init__(self, scenario: Scenario | str | Path, record: bool = False,
+                 **overrides: object):
         if not isinstance(scenario, Scenario):
             scenario = load_scenario(scenario, **overrides)
         elif overrides:

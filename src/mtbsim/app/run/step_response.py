@@ -13,7 +13,14 @@ For a step reference (``control.reference.kind = "step"``) from ``r0`` to ``r1``
   after the step, rad.
 """
 
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
 import numpy as np
+
+if TYPE_CHECKING:
+    from mtbsim.model.scenario import Scenario
 
 BAND = 0.02
 """Settling band, as a fraction of the step."""
@@ -24,7 +31,8 @@ def _first(t, mask):
     return float(t[idx[0]]) if idx.size else None
 
 
-def step_response(t, reference, response, t_step: float, band: float = BAND) -> dict | None:
+def step_response(t: np.ndarray, reference: np.ndarray, response: np.ndarray, t_step: float,
+                  band: float = BAND) -> dict | None:
     """Step metrics of ``response(t)`` to a step of ``reference`` at ``t_step``.
 
     Parameters
@@ -69,7 +77,7 @@ def step_response(t, reference, response, t_step: float, band: float = BAND) -> 
     }
 
 
-def heading_step_metrics(series: dict, scenario) -> dict | None:
+def heading_step_metrics(series: dict, scenario: Scenario) -> dict | None:
     """Step metrics of the swimmer's yaw for a closed-loop scenario with a step
     reference (None for any other scenario)."""
     control = scenario.control

@@ -4,6 +4,8 @@ Light on purpose (the CLI's ``--help`` imports it): the engine, :mod:`mtbsim.app
 is imported only when one of the commands runs.
 """
 
+from __future__ import annotations
+
 import argparse
 import os
 import sys
@@ -39,7 +41,7 @@ HELP = {
 }
 
 
-def add_study_commands(sub) -> None:
+def add_study_commands(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     """Add the ``study`` and ``tune`` subcommands to the CLI's subparsers."""
     for command, (summary, description, examples) in HELP.items():
         p = sub.add_parser(command, help=summary, description=description,
@@ -116,7 +118,7 @@ def _study_report(study, res, out: Path) -> None:
     _warn(res.analysis.get("warnings", []))
 
 
-def study_command(args) -> int:
+def study_command(args: argparse.Namespace) -> int:
     """Run ``mtbsim study`` or ``mtbsim tune``; ConfigError propagates (exit 2). Ctrl-C
     ends it with one line and exit status 130, the finished runs kept."""
     from mtbsim.app.studies.spec import load_study

@@ -2,6 +2,7 @@
 many keys: :mod:`mtbsim.app.studies`, the CLI glue: :mod:`mtbsim.app.studies.commands`)."""
 
 import csv
+from collections.abc import Callable, Iterable
 from pathlib import Path
 
 from mtbsim.app.config.loading import load_scenario
@@ -19,8 +20,8 @@ def flatten(metrics: dict) -> dict:
     return out
 
 
-def sweep(scenario, key: str, values, workers: int | None = None, progress=None,
-          **overrides) -> list:
+def sweep(scenario: str | Path, key: str, values: Iterable[object], workers: int | None = None,
+          progress: Callable[[int], None] | None = None, **overrides: object) -> list:
     """Run ``scenario`` once per value of the dotted ``key``; returns one row per run.
 
     Every scenario is validated before any runs, so a bad value fails at once with a
@@ -36,7 +37,7 @@ def sweep(scenario, key: str, values, workers: int | None = None, progress=None,
     return [{key: v, **flatten(m)} for v, m in zip(si, results, strict=True)]
 
 
-def sweep_units(scenario, key: str, rows: list) -> dict:
+def sweep_units(scenario: str | Path, key: str, rows: list) -> dict:
     """``{column: SI unit}`` of sweep rows: the key's unit and each metric's."""
     from mtbsim.app.config.inputs import key_unit
     from mtbsim.app.studies.store import metric_unit

@@ -17,10 +17,14 @@ A reference whose gains lie outside the tuned ranges is still compared, but cann
 seed the search: :attr:`TuneResult.warnings` says so.
 """
 
+from __future__ import annotations
+
 import json
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 from matplotlib.figure import Figure
@@ -42,6 +46,9 @@ from mtbsim.app.studies.engine import (
 )
 from mtbsim.app.studies.spec import Study, load_study, lookup, parse_study
 from mtbsim.app.studies.store import STATUS_OK, RunStore, claim, metric_unit
+
+if TYPE_CHECKING:
+    from dask.distributed import Client
 
 
 @dataclass
@@ -92,7 +99,7 @@ def _objectives(row: dict, names) -> list[float] | None:
     return values if all(math.isfinite(v) for v in values) else None
 
 
-def dominates(a, b) -> bool:
+def dominates(a: Sequence[float], b: Sequence[float]) -> bool:
     """True if ``a`` is no worse than ``b`` on every objective and better on one."""
     return all(x <= y for x, y in zip(a, b, strict=True)) and any(
         x < y for x, y in zip(a, b, strict=True))
@@ -109,7 +116,8 @@ def choose(front: list, reference: list) -> dict | None:
                                                               strict=True)))
 
 
-def pareto_figure(trials, front, references: dict, names, path: Path) -> Path:
+def pareto_figure(trials: Sequence[dict], front: Sequence[dict], references: dict,
+                  names: Sequence[str], path: Path) -> Path:
     """Every finished trial, the Pareto front and the reference scenarios (log axes
     where the values span two decades or more)."""
     fig = Figure(figsize=(6.4, 4.6), layout="constrained")
@@ -157,8 +165,9 @@ def _point(trial, study: Study) -> dict:
     return {inp.key: float(trial.params[inp.key]) for inp in study.inputs}
 
 
-def run_tuning(study, out: str | Path | None = None, *, scheduler: str | None = None,
-               workers: int | None = None, client=None, trials: int | None = None,
+def run_tuning(study: str | Path | dict | Study, out: str | Path | None = None, *,
+               scheduler: str | None = None, workers: int | None = None,
+               client: Client | None = None, trials: int | None = None,
                progress: bool = True, force: bool = False) -> TuneResult:
     """Tune the study's inputs over its ``[tune]`` objectives; resumable.
 
