@@ -21,12 +21,31 @@ TYPED = [
     "physics",
     "control",
     "model",
+    "simulate",
+    "app",
     "gym.py",
     "__init__.py",
     "_kernel_cache.py",
 ]
-"""Packages (directories) and modules below ``mtbsim`` whose public API is typed.
-``app`` and ``simulate`` join once annotated."""
+"""Packages (directories) and modules below ``mtbsim`` whose public API is typed."""
+
+PENDING = {
+    # Being changed on other branches while app/ and simulate/ were annotated (issue
+    # 21): skipped until those merge, then annotated and removed from here, to empty.
+    "simulate/closed_loop.py",
+    "simulate/population.py",
+    "simulate/rig.py",
+    "simulate/plant.py",
+    "app/run/population.py",
+    "app/run/kernels.py",
+    "app/config/population.py",
+    "app/results/population_io.py",
+    "app/results/export.py",
+    "app/figures/report.py",
+    "app/figures/plots.py",
+    "app/studies/engine.py",
+}
+"""Modules (paths below ``mtbsim``) of the typed packages not checked yet."""
 
 
 def _private(part: str) -> bool:
@@ -34,12 +53,14 @@ def _private(part: str) -> bool:
 
 
 def modules(target: str) -> list[Path]:
-    """The public modules of a package directory, or the one module ``target``."""
+    """The public modules of a package directory, or the one module ``target``, less
+    the :data:`PENDING` ones."""
     path = ROOT / target
     if path.is_file():
         return [path]
     return sorted(p for p in path.rglob("*.py")
-                  if not any(_private(part) for part in p.relative_to(ROOT).parts))
+                  if not any(_private(part) for part in p.relative_to(ROOT).parts)
+                  and p.relative_to(ROOT).as_posix() not in PENDING)
 
 
 def _missing(fn: ast.FunctionDef | ast.AsyncFunctionDef, method: bool) -> list[str]:
@@ -100,6 +121,13 @@ class _Private:
         "Box.method": ["other", "return"],
         "Box.static": ["x"],
     }
+
+
+def test_pending_modules_exist():
+    """Each pending module is still there to annotate (a moved or renamed one would
+    otherwise drop out of the check unseen)."""
+    missing = sorted(p for p in PENDING if not (ROOT / p).is_file())
+    assert not missing, f"PENDING names modules that do not exist: {missing}"
 
 
 @pytest.mark.parametrize("target", TYPED)
