@@ -37,7 +37,6 @@ PENDING = {
     "simulate/rig.py",
     "simulate/plant.py",
     "app/run/population.py",
-    "app/run/kernels.py",
     "app/config/population.py",
     "app/results/population_io.py",
     "app/results/export.py",

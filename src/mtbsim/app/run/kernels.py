@@ -20,7 +20,9 @@ import json
 import os
 import sys
 import time
+from collections.abc import Iterable, Iterator, Sequence
 from pathlib import Path
+from typing import TextIO
 
 from mtbsim import __version__
 from mtbsim.model.scenario import Scenario
@@ -65,7 +67,7 @@ def _marker(mode: str) -> Path:
 
 
 @contextlib.contextmanager
-def compile_lock():
+def compile_lock() -> Iterator[None]:
     """Exclusive lock on ``compile.lock`` in the cache folder, held for the block
     (every process of the machine that uses the same folder waits for it). Where the
     file cannot be opened (a read-only cache) the block runs unlocked."""
@@ -88,7 +90,8 @@ class CompileProgress:
     """Feedback while numba compiles, counted on its compile events: a notice at the
     first compilation, then a bar (terminal) or a line at each quarter (file)."""
 
-    def __init__(self, modes, quiet: bool = False, stream=None):
+    def __init__(self, modes: Sequence[str], quiet: bool = False,
+                 stream: TextIO | None = None):
         self.quiet = quiet
         self.stream = sys.stderr if stream is None else stream
         further = len(modes) - 1
@@ -187,7 +190,8 @@ def _one_step(scenario: Scenario) -> None:
     _metrics_only(_first_steps(scenario))
 
 
-def ensure_compiled(scenarios, quiet: bool = False, stream=None) -> float:
+def ensure_compiled(scenarios: Iterable[Scenario], quiet: bool = False,
+                    stream: TextIO | None = None) -> float:
     """Load the kernels of every mode of ``scenarios`` into this process, compiling
     those that are not yet in the machine's cache (once, under :func:`compile_lock`).
 
