@@ -35,6 +35,9 @@ environments in spawned processes need; call ``reset`` after unpickling). The fi
 environment of a fresh install compiles the closed-loop kernels (minutes): a warning
 through :mod:`logging` (logger ``mtbsim``) says so.
 
+``gymnasium.make_vec(id, num_envs=N)`` gives both as vector environments that step
+``N`` plants in one call on threads (:mod:`mtbsim.gym_vector`).
+
 ``import mtbsim`` alone does not load Gymnasium; this module does (the ``gym`` extra).
 """
 
@@ -215,5 +218,7 @@ def _warn_if_cold() -> None:
             "machine); the first step waits for it", COMPILE_SECONDS["closed-loop"])
 
 
-gym.register(id="mtbsim/Steer-v0", entry_point="mtbsim.gym:SteerEnv")
-gym.register(id="mtbsim/PathFollow-v0", entry_point="mtbsim.gym:PathFollowEnv")
+gym.register(id="mtbsim/Steer-v0", entry_point="mtbsim.gym:SteerEnv",
+             vector_entry_point="mtbsim.gym_vector:SteerVectorEnv")
+gym.register(id="mtbsim/PathFollow-v0", entry_point="mtbsim.gym:PathFollowEnv",
+             vector_entry_point="mtbsim.gym_vector:PathFollowVectorEnv")

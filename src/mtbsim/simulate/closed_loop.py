@@ -240,7 +240,7 @@ def _accumulate(acc, ex, ey, eth):
     acc[6] += 1.0
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", nogil=True)
 def advance(S, n_steps, every, H, m, phase0, spec, spec_end, P, W, A, N, NW, R, RS, out,
             rig_out):
     """Advance the closed loop until ``n_steps`` swimmer steps or ``out`` is full.
@@ -279,6 +279,11 @@ def advance(S, n_steps, every, H, m, phase0, spec, spec_end, P, W, A, N, NW, R, 
         Rows written into ``out``.
     done : bool
         True when the run is complete.
+
+    Notes
+    -----
+    Releases the GIL: independent plants advance on threads of one process
+    (``mtbsim.gym_vector``).
     """
     capacity = out[0].shape[0]
     h = H / m

@@ -1,0 +1,154 @@
+"""Vector environments: many independent plants stepped in one call.
+
+``gymnasium.make_vec("mtbsim/Steer-v0", num_envs=N)`` (the registered
+``vector_entry_point``; ``vectorization_mode="vector_entry_point"`` names it) or
+``SteerVectorEnv(N, ...)`` gives a :class:`gymnasium.vector.VectorEnv` of ``N``
+``mtbsim/Steer-v0`` environments (``PathFollowVectorEnv``: of ``mtbsim/PathFollow-v0``).
+One :meth:`PlantVectorEnv.step` advances all ``N`` plants over one controller period:
+their compiled closed loops (``simulate.closed_loop.advance``, which releases the
+GIL) run on ``threads`` threads of this process, as the population stepper's cells
+do (``simulate.population``). Each plant is the single environment's own, with its
+own seed and noise stream, so environment ``i`` of a vector environment returns what
+a single environment returns for the same seed and actions, bit for bit, for any
+number of threads.
+
+Conventions are Gymnasium's (those of :class:`gymnasium.vector.SyncVectorEnv`):
+``reset(seed=s)`` seeds environment ``i`` with ``s + i`` (or takes a list of seeds);
+``autoreset_mode`` "NextStep" (default: the step after an episode's end resets that
+environment, ignores its action and returns reward 0) or "SameStep" (the ending step
+returns the reset observation, the final one in ``info["final_obs"]`` and
+``info["final_info"]``); infos are dicts of arrays with their ``_key`` masks.
+"""
+
+import os
+from concurrent.futures import ThreadPoolExecutor
+
+import gymnasium as gym
+import numpy as np
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+
+import mtbsim.gym  # noqa: F401  (registers the single environments)
+
+__all__ = ["PathFollowVectorEnv", "PlantVectorEnv", "SteerVectorEnv"]
+
+
+class PlantVectorEnv(VectorEnv):
+    """``num_envs`` environments of ``env_class`` stepped together on threads.
+
+    Parameters
+    ----------
+    num_envs : int
+        Number of environments (plants).
+    env_id : str
+        The registered single environment (``"mtbsim/Steer-v0"``,
+        ``"mtbsim/PathFollow-v0"``); each plant is ``gymnasium.make(env_id,
+        **kwargs).unwrapped``.
+    threads : int
+        Threads that step the plants (0: every core available, at most ``num_envs``);
+        the results do not depend on it.
+    autoreset_mode : str or AutoresetMode
+        "NextStep" (default) or "SameStep".
+    **kwargs
+        The single environment's arguments (``scenario``, ``overrides``,
+        ``render_mode``, ``yaw_spread``).
+    """
+
+    def __init__(self, num_envs: int, env_id: str = "mtbsim/Steer-v0", threads: int = 0,
+                 autoreset_mode=AutoresetMode.NEXT_STEP, **kwargs):
+        if int(num_envs) != num_envs or num_envs < 1:
+            raise ValueError(f"num_envs {num_envs!r}: expected a whole number >= 1")
+        if threads < 0:
+            raise ValueError(f"threads {threads!r}: expected 0 (every core) or more")
+        mode = AutoresetMode(autoreset_mode)
+        if mode == AutoresetMode.DISABLED:
+            raise ValueError("autoreset_mode 'Disabled': expected 'NextStep' or 'SameStep'")
+        kwargs.pop("max_episode_steps", None)  # make_vec passes the spec's (None)
+        self.num_envs = int(num_envs)
+        self.envs = [gym.make(env_id, **kwargs).unwrapped for _ in range(self.num_envs)]
+        first = self.envs[0]
+        self.render_mode = first.render_mode
+        self.metadata = {**first.metadata, "autoreset_mode": mode}
+        self.autoreset_mode = mode
+        self.single_observation_space = first.observation_space
+        self.single_action_space = first.action_space
+        self.observation_space = batch_space(first.observation_space, self.num_envs)
+        self.action_space = batch_space(first.action_space, self.num_envs)
+        self.threads = min(threads or len(os.sched_getaffinity(0)), self.num_envs)
+        self._pool = ThreadPoolExecutor(self.threads) if self.threads > 1 else None
+        self._chunks = np.array_split(np.arange(self.num_envs), self.threads)
+        self._autoreset = np.zeros(self.num_envs, dtype=bool)
+
+    def _map(self, work, items):
+        """``work(i, item)`` for every environment, on the threads; results in order."""
+        def chunk(indices):
+            return [work(i, items[i]) for i in indices]
+
+        if self._pool is None:
+            return chunk(range(self.num_envs))
+        return [r for part in self._pool.map(chunk, self._chunks) for r in part]
+
+    def reset(self, *, seed=None, options=None):
+        """Reset every environment: see the module docstring for ``seed``."""
+        if seed is None:
+            seed = [None] * self.num_envs
+        elif isinstance(seed, int | np.integer):
+            seed = [int(seed) + i for i in range(self.num_envs)]
+        if len(seed) != self.num_envs:
+            raise ValueError(f"seed: {len(seed)} seeds for num_envs={self.num_envs}")
+        results = self._map(lambda i, s: self.envs[i].reset(seed=s, options=options), seed)
+        self._autoreset[:] = False
+        infos = {}
+        for i, (_, info) in enumerate(results):
+            infos = self._add_info(infos, info, i)
+        return np.stack([obs for obs, _ in results]), infos
+
+    def _step_one(self, i, action):
+        env = self.envs[i]
+        if self.autoreset_mode == AutoresetMode.NEXT_STEP and self._autoreset[i]:
+            obs, info = env.reset()
+            return obs, 0.0, False, False, info, None
+        obs, reward, terminated, truncated, info = env.step(action)
+        final = None
+        if self.autoreset_mode == AutoresetMode.SAME_STEP and (terminated or truncated):
+            final = {"final_obs": obs, "final_info": info}
+            obs, info = env.reset()
+        return obs, reward, terminated, truncated, info, final
+
+    def step(self, actions):
+        """Advance every environment by one period (one action each, shape (N, 1))."""
+        actions = np.asarray(actions, dtype=float).reshape(self.num_envs, -1)
+        results = self._map(self._step_one, actions)
+        infos = {}
+        for i, (*_, info, final) in enumerate(results):
+            if final is not None:
+                infos = self._add_info(infos, final, i)
+            infos = self._add_info(infos, info, i)
+        obs = np.stack([r[0] for r in results])
+        rewards = np.array([r[1] for r in results], dtype=np.float64)
+        terminated = np.array([r[2] for r in results], dtype=bool)
+        truncated = np.array([r[3] for r in results], dtype=bool)
+        self._autoreset = terminated | truncated
+        return obs, rewards, terminated, truncated, infos
+
+    def close_extras(self, **kwargs):
+        """Stop the threads."""
+        if self._pool is not None:
+            self._pool.shutdown()
+            self._pool = None
+
+
+class SteerVectorEnv(PlantVectorEnv):
+    """``num_envs`` :class:`~mtbsim.gym.SteerEnv` (``mtbsim/Steer-v0``) in one."""
+
+    def __init__(self, num_envs: int, threads: int = 0,
+                 autoreset_mode=AutoresetMode.NEXT_STEP, **kwargs):
+        super().__init__(num_envs, "mtbsim/Steer-v0", threads, autoreset_mode, **kwargs)
+
+
+class PathFollowVectorEnv(PlantVectorEnv):
+    """``num_envs`` :class:`~mtbsim.gym.PathFollowEnv` (``mtbsim/PathFollow-v0``)."""
+
+    def __init__(self, num_envs: int, threads: int = 0,
+                 autoreset_mode=AutoresetMode.NEXT_STEP, **kwargs):
+        super().__init__(num_envs, "mtbsim/PathFollow-v0", threads, autoreset_mode, **kwargs)

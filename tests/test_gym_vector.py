@@ -1,0 +1,126 @@
+"""The vector environments (issue 19, item 7): one call steps many plants on threads.
+
+Gymnasium's own :class:`~gymnasium.vector.SyncVectorEnv` of the single environment is
+the reference: for the same seeds and actions the vector environment returns the same
+observations, rewards, ends, autoresets and infos, for either autoreset mode and any
+number of threads.
+"""
+
+import numpy as np
+import pytest
+
+gym = pytest.importorskip("gymnasium")
+
+import mtbsim.gym  # noqa: E402, F401  (registers the environments)
+from mtbsim.gym_vector import PlantVectorEnv, SteerVectorEnv  # noqa: E402
+
+SHORT = {"simulation.duration": 0.03}  # 3 periods: an episode ends within the test
+
+
+def _actions(n_envs, steps, seed=5):
+    rng = np.random.default_rng(seed)
+    return rng.uniform(-1.5, 1.5, size=(steps, n_envs, 1)).astype(np.float32)
+
+
+def _run(vec, actions, seed):
+    obs, info = vec.reset(seed=seed)
+    out = [(obs, None, None, None, info)]
+    for a in actions:
+        out.append(vec.step(a))
+    return out
+
+
+def _assert_same(a, b):
+    for (oa, ra, ta, ua, ia), (ob, rb, tb, ub, ib) in zip(a, b, strict=True):
+        np.testing.assert_array_equal(oa, ob)
+        if ra is not None:
+            np.testing.assert_array_equal(ra, rb)
+            np.testing.assert_array_equal(ta, tb)
+            np.testing.assert_array_equal(ua, ub)
+        assert ia.keys() == ib.keys()
+        for key in ia:
+            if key == "final_obs":
+                for x, y in zip(ia[key], ib[key], strict=True):
+                    np.testing.assert_array_equal(x, y)
+            elif key != "final_info":
+                np.testing.assert_array_equal(ia[key], ib[key])
+
+
+@pytest.mark.parametrize("mode", ["NextStep", "SameStep"])
+def test_the_vector_env_returns_what_gymnasiums_sync_vector_env_returns(mode):
+    n, steps = 3, 8  # two episode ends per environment
+    actions = _actions(n, steps)
+    ours = gym.make_vec("mtbsim/Steer-v0", num_envs=n, vectorization_mode="vector_entry_point",
+                        overrides=SHORT, threads=2, autoreset_mode=mode)
+    ref = gym.make_vec("mtbsim/Steer-v0", num_envs=n, vectorization_mode="sync",
+                       overrides=SHORT, vector_kwargs={"autoreset_mode": mode})
+    assert isinstance(ours.unwrapped, PlantVectorEnv)
+    assert ours.metadata["autoreset_mode"].value == mode
+    a, b = _run(ours, actions, seed=7), _run(ref, actions, seed=7)
+    _assert_same(a, b)
+    ended = np.array([t | u for _, _, t, u, _ in a[1:]])
+    assert ended.sum() >= n  # the comparison saw autoresets
+    if mode == "NextStep":  # the step after an end is a reset: reward 0, not ended
+        after = np.argwhere(ended[:-1])
+        assert len(after) and all(a[s + 2][1][i] == 0.0 and not ended[s + 1, i]
+                                  for s, i in after)
+    else:
+        s, i = np.argwhere(ended)[0]
+        assert a[s + 1][4]["_final_obs"][i]
+        assert not np.array_equal(a[s + 1][4]["final_obs"][i], a[s + 1][0][i])
+
+
+def test_the_threads_do_not_change_the_result():
+    actions = _actions(4, 4, seed=2)
+    one = _run(SteerVectorEnv(4, threads=1, overrides=SHORT), actions, seed=3)
+    two = _run(SteerVectorEnv(4, threads=2, overrides=SHORT), actions, seed=3)
+    _assert_same(one, two)
+    assert not np.array_equal(one[-1][0][0], one[-1][0][1])  # the plants differ
+
+
+def test_environment_i_is_the_single_env_seeded_with_seed_plus_i():
+    n, actions = 3, _actions(3, 2, seed=4)
+    vec = SteerVectorEnv(n, overrides=SHORT)
+    rows = _run(vec, actions, seed=20)
+    for i in range(n):
+        env = gym.make("mtbsim/Steer-v0", overrides=SHORT)
+        obs, _ = env.reset(seed=20 + i)
+        np.testing.assert_array_equal(obs, rows[0][0][i])
+        for k, a in enumerate(actions):
+            obs, reward, *_ = env.step(a[i])
+            np.testing.assert_array_equal(obs, rows[k + 1][0][i])
+            assert reward == rows[k + 1][1][i]
+    listed = vec.reset(seed=[21, 20, 22])[0]
+    np.testing.assert_array_equal(listed[[1, 0, 2]], rows[0][0])
+    with pytest.raises(ValueError, match="seed: 2 seeds for num_envs=3"):
+        vec.reset(seed=[1, 2])
+
+
+@pytest.mark.filterwarnings("ignore:.*symmetric and normalized")  # an SI box, rad
+def test_each_environment_passes_gymnasiums_checker_and_the_spaces_batch():
+    from gymnasium.utils.env_checker import check_env
+
+    vec = SteerVectorEnv(2, overrides=SHORT)
+    assert vec.observation_space.shape == (2, *vec.single_observation_space.shape)
+    assert vec.action_space.shape == (2, 1)
+    obs, _ = vec.reset(seed=0)
+    assert obs.dtype == np.float32 and vec.observation_space.contains(obs)
+    for env in vec.envs:
+        check_env(env)
+
+
+@pytest.mark.parametrize(("kwargs", "message"), [
+    ({"num_envs": 0}, "num_envs 0"), ({"num_envs": 2, "threads": -1}, "threads -1"),
+    ({"num_envs": 2, "autoreset_mode": "Disabled"}, "autoreset_mode 'Disabled'")])
+def test_bad_arguments_are_refused_naming_them(kwargs, message):
+    with pytest.raises(ValueError, match=message):
+        SteerVectorEnv(**kwargs, overrides=SHORT)
+
+
+def test_the_path_following_vector_env_matches_the_sync_one():
+    actions, short = _actions(2, 7, seed=8), {"simulation.duration": 0.06}  # > latency
+    ours = gym.make_vec("mtbsim/PathFollow-v0", num_envs=2, overrides=short)
+    ref = gym.make_vec("mtbsim/PathFollow-v0", num_envs=2, vectorization_mode="sync",
+                       overrides=short)
+    assert isinstance(ours.unwrapped, PlantVectorEnv)  # the default mode for these ids
+    _assert_same(_run(ours, actions, seed=1), _run(ref, actions, seed=1))
