@@ -205,8 +205,14 @@ def simulate_population(scenario: Scenario, threads: int | None = None,
     sense = float(scenario.swimmer.rotation_sense)
     cells = Cells(y0=y0, phase0=phase0, moment=d.moment, tail_rate=sense * d.tail_rate,
                   size=d.size, seed=d.seed)
-    loop_metrics, magnet = {}, None
-    if scenario.mode == "closed-loop":
+    loop_metrics, magnet, tracked_point = {}, None, None
+    threads = scenario.population.threads if threads is None else threads
+    if scenario.mode == "closed-loop" and scenario.control.track == "centroid":
+        magnet, tracked_point, tracks = _centroid_run(scenario, cells, n_steps, every, P,
+                                                      N, threads)
+        if progress is not None:
+            progress(len(d.seed))
+    elif scenario.mode == "closed-loop":
         k = scenario.control.track
         Pk = cell_consts(P, d.moment[k], sense * d.tail_rate[k], d.size[k])
         tracked = scenario.model_copy(update={"initial": scenario.initial.model_copy(
@@ -218,8 +224,8 @@ def simulate_population(scenario: Scenario, threads: int | None = None,
     else:
         spec = make_field_spec(scenario.field)
         fld = (spec, spec, None, np.zeros((0, 3)))
-    threads = scenario.population.threads if threads is None else threads
-    tracks = run_population(cells, n_steps, every, sim.dt, P, N, fld, threads, progress)
+    if tracked_point is None:
+        tracks = run_population(cells, n_steps, every, sim.dt, P, N, fld, threads, progress)
     t = np.arange(tracks.rows) * every * sim.dt
     if not np.isfinite(tracks.position).all():
         bad = int(np.flatnonzero(~np.isfinite(tracks.position).all(axis=(1, 2)))[0])
@@ -229,9 +235,34 @@ def simulate_population(scenario: Scenario, threads: int | None = None,
                               axis=tracks.axis, yaw=tracks.yaw, cells=d, metrics={},
                               cell_metrics={}, series={}, provenance=information,
                               magnet=None if magnet is None else magnet[::every])
-    population_metrics(result, P, loop_metrics)
+    population_metrics(result, P, loop_metrics, tracked_point)
     information["wall_time_s"] = time.perf_counter() - start
     return result
+
+
+def _centroid_run(scenario: Scenario, cells, n_steps: int, every: int, P, N, threads: int):
+    """The closed loop on the in-view centroid (``simulate.population.centroid_loop``):
+    the magnet's joints, the tracked point and the cells' tracks."""
+    from mtbsim.simulate import closed_loop_sim
+    from mtbsim.simulate.population import (
+        PopulationStepper,
+        centroid_loop,
+        in_view_centroid,
+    )
+
+    sim = scenario.simulation
+    point, _ = in_view_centroid(cells.y0, scenario.sensing.field_of_view,
+                                np.array([0.0, 0.0, scenario.initial.yaw]))
+    start = scenario.model_copy(update={"initial": scenario.initial.model_copy(update={
+        "position": (float(point[0]), float(point[1]), float(cells.y0[0, 2])),
+        "yaw": float(point[2])})})
+    _, _, A, _, source = closed_loop_sim.setup(start)
+    stepper = PopulationStepper(cells, n_steps, every, sim.dt, P, N, (*source, A), threads)
+    try:
+        joints, tracked = centroid_loop(start, P, N, stepper)
+    finally:
+        stepper.close()
+    return joints, tracked, stepper.tracks()
 
 
 def rotational_friction(P) -> float:
@@ -329,7 +360,8 @@ def _uturns(r: PopulationResult, P, kT: float) -> None:
     }
 
 
-def population_metrics(r: PopulationResult, P, loop_metrics: dict) -> None:
+def population_metrics(r: PopulationResult, P, loop_metrics: dict,
+                       tracked_point: dict | None = None) -> None:
     """Fill ``r.metrics``, ``r.cell_metrics`` and ``r.series``.
 
     Target: the closed loop's target reference when there is one, else the centroid
@@ -382,3 +414,13 @@ def population_metrics(r: PopulationResult, P, loop_metrics: dict) -> None:
     _uturns(r, P, kT)
     if loop_metrics:
         r.metrics["tracked_cell"] = {"index": int(sc.control.track), **loop_metrics}
+    if tracked_point is not None:
+        p, n = tracked_point["point"], tracked_point["in_view"]
+        r.metrics["tracked_centroid"] = {
+            "frames": int(len(n) - 1),
+            "frames_without_cells_in_view": int(np.count_nonzero(n[1:] == 0)),
+            "cells_in_view_final": int(n[-1]),
+            "distance_to_target_start_m": float(np.linalg.norm(p[0, :2] - target)),
+            "distance_to_target_final_m": float(np.linalg.norm(p[-1, :2] - target)),
+        }
+        r.series["tracked_point"] = tracked_point

@@ -272,6 +272,10 @@ class Control(Record):
     Default: 100 Hz, a fast microscope camera's frame rate (estimate)."""
     reward: Reward = Reward()
     """python: weights of the reward that the Gymnasium environments return."""
-    track: int = Field(0, ge=0)
+    track: Annotated[int, Field(ge=0)] | Literal["centroid"] = 0
     """With a ``[population]``: the index of the cell the controllers follow (through
-    the camera when one is set); the other cells swim under the same magnet."""
+    the camera when one is set), the other cells swimming under the same magnet; or
+    "centroid": the centroid of the cells inside the camera's field of view
+    (``sensing.field_of_view``, unbounded when unset) and their mean heading, taken
+    at every frame (``sensing.frame_rate``) from the cells' true poses and held
+    between frames and while no cell is in view (``sensing.estimator`` "truth")."""

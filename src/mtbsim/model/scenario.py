@@ -183,15 +183,24 @@ class Scenario(Record):
                 f"(swimmer.tail_rate x dt); at most {MAX_TAIL_TURN} rad resolves its "
                 "rotation: reduce dt")
         self._check_geometry()
-        if self.population is not None and self.mode == "closed-loop" and (
-                self.control.track >= self.population.size):
-            raise ValueError(f"control.track: cell {self.control.track} is not in a "
-                             f"population of {self.population.size}")
+        if self.population is not None and self.mode == "closed-loop":
+            self._check_track()
         if self.population is not None and self.mode == "closed-loop" and (
                 self.control.kind == "python"):
             raise ValueError('population: a population runs with control.kind = "paper" '
                              "(or in swimmer mode)")
         return self
+
+    def _check_track(self):
+        track, size = self.control.track, self.population.size
+        if track == "centroid":
+            if self.sensing.estimator != "truth":
+                raise ValueError('control.track: "centroid" reads the cells\' true poses '
+                                 f'at each frame; sensing.estimator is '
+                                 f'{self.sensing.estimator!r} (use "truth")')
+        elif track >= size:
+            raise ValueError(f"control.track: cell {track} is not in a population of "
+                             f"{size}")
 
     def _check_geometry(self):
         """The cell starts on or above the wall and outside the magnet, and the magnet

@@ -314,10 +314,8 @@ def advance(S, n_steps, every, H, m, phase0, spec, spec_end, P, W, A, N, NW, R, 
                 for i in range(6):
                     for j in range(i + 1):
                         NW.L0[i, j] = W.chol[i, j]
-        if R.camera_on:  # the camera and the estimator run at the swimmer step
-            rig_pose(R, RS, step, y[0], y[1], S.yaw[0], joints[2, 0])
-        else:
-            RS.pose[0], RS.pose[1], RS.pose[2] = y[0], y[1], S.yaw[0]
+        # the camera and the estimator run at the swimmer step (or the truth is read)
+        rig_pose(R, RS, step, y[0], y[1], S.yaw[0], joints[2, 0])
         if R.guide == GUIDE_TIME:
             ref = reference_eval(A.ref_kind, A.ref_params, t0)
         else:
@@ -355,7 +353,7 @@ def advance(S, n_steps, every, H, m, phase0, spec, spec_end, P, W, A, N, NW, R, 
             dt_sub = sub * h
             t = t0 + dt_sub
             xs, ys, ths = y[0] + v[0] * dt_sub, y[1] + v[1] * dt_sub, yaw + yaw_dot * dt_sub
-            if R.camera_on:  # the controllers see the camera's estimate
+            if R.camera_on or R.external:  # the controllers see the estimate
                 xs, ys, ths = RS.pose[0], RS.pose[1], RS.pose[2]
             ppr_ik_apply(A.ik, xs, ys, ths, q_target)
             if A.ctrl_kind == CTRL_DRIVE:

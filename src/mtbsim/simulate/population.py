@@ -70,27 +70,27 @@ def _record(row, y, yaw, pos, axis, yaws):
 
 
 @njit(cache=True, error_model="numpy", nogil=True)
-def advance_cell(y, n_steps, every, dt, phase0, spec, spec_end, A, joints, P, W, N, NW,
-                 pos, axis, yaws):
-    """Advance one cell over ``n_steps`` RK4 steps of ``dt`` (s) in place, storing a row
-    every ``every`` steps into ``pos``, ``axis``, ``yaws``.
+def advance_cell(y, yaw, first, n_steps, every, dt, phase0, spec, spec_end, A, joints, P, W,
+                 N, NW, pos, axis, yaws):
+    """Advance one cell from swimmer step ``first`` over ``n_steps`` RK4 steps of ``dt``
+    (s) in place, storing the row of every step that is a multiple of ``every`` (row
+    ``step // every``; the end step's included) into ``pos``, ``axis``, ``yaws``.
 
+    ``yaw`` is the cell's unwrapped yaw at ``first`` (rad); returns the one at the end.
     With arm constants ``A`` the field is the arm's magnet at the joint values
-    ``joints`` (n_steps + 1, 3) recorded at each step's start, at the middle (their
-    mean) and the end, as in the closed loop; with ``A = None`` it is ``spec``
-    throughout.
-    With ``N.enabled`` each step ends with the cell's thermal increment.
+    ``joints`` (n_steps + 1, 3; row 0 at step ``first``) recorded at each step's start,
+    at the middle (their mean) and the end, as in the closed loop; with ``A = None``
+    it is ``spec`` throughout. With ``N.enabled`` each step ends with the cell's
+    thermal increment (keyed by the step: a run in pieces is the run in one).
     """
     B, G, v = np.zeros(3), np.zeros((3, 3)), np.zeros(6)
     k4, ytmp, T = np.zeros((4, N_STATE)), np.zeros(N_STATE), np.zeros((4, 4))
     q_mid = np.zeros(3)
-    yaw = body_yaw(y[3:7])
-    row = 0
-    for step in range(n_steps + 1):
+    for local in range(n_steps + 1):
+        step = first + local
         if step % every == 0:
-            _record(row, y, yaw, pos, axis, yaws)
-            row += 1
-        if step == n_steps:
+            _record(step // every, y, yaw, pos, axis, yaws)
+        if local == n_steps:
             break
         t0 = step * dt
         previous = body_yaw(y[3:7])
@@ -98,7 +98,7 @@ def advance_cell(y, n_steps, every, dt, phase0, spec, spec_end, A, joints, P, W,
             for i in range(N_STATE):
                 NW.yt[i] = y[i]
         if A is not None:
-            _magnet_pose(A, joints[step], T, spec.centre, spec.R_mag)
+            _magnet_pose(A, joints[local], T, spec.centre, spec.R_mag)
         n_contact = swimmer_rhs(t0, y, phase0, spec, P, W, B, G, dt, v, k4[0])
         # without contact the first stage's factor is the thermal increment's (as in
         # the closed loop); with contact its dampers differ, and it is recomputed
@@ -109,16 +109,16 @@ def advance_cell(y, n_steps, every, dt, phase0, spec, spec_end, A, joints, P, W,
                     NW.L0[i, j] = W.chol[i, j]
         if A is not None:
             for i in range(3):
-                q_mid[i] = 0.5 * (joints[step, i] + joints[step + 1, i])
+                q_mid[i] = 0.5 * (joints[local, i] + joints[local + 1, i])
             _magnet_pose(A, q_mid, T, spec.centre, spec.R_mag)
-            _magnet_pose(A, joints[step + 1], T, spec_end.centre, spec_end.R_mag)
+            _magnet_pose(A, joints[local + 1], T, spec_end.centre, spec_end.R_mag)
             rk4_finish(t0, y, dt, phase0, spec, spec_end, P, W, B, G, v, k4, ytmp)
         else:
             rk4_finish(t0, y, dt, phase0, spec, spec, P, W, B, G, v, k4, ytmp)
         if N.enabled:
             thermal_kick(y, dt, step, phase0 + P.tail_rate * t0, P, N, NW, have_chol)
         yaw += wrap_angle(body_yaw(y[3:7]) - previous)
-    return row
+    return yaw
 
 
 def _cell_noise(N: NoiseConsts, P, seed) -> tuple:
@@ -152,34 +152,70 @@ def run_population(cells: Cells, n_steps: int, every: int, dt: float, P, N, fiel
     progress : callable, optional
         Called with 1 after each finished cell.
     """
-    n = cells.y0.shape[0]
-    rows = n_steps // every + 1
-    pos = np.zeros((n, rows, 3))
-    axis = np.zeros((n, rows, 3))
-    yaws = np.zeros((n, rows))
-    spec, spec_end, A, joints = field
-    threads = threads or len(os.sched_getaffinity(0))
+    stepper = PopulationStepper(cells, n_steps, every, dt, P, N, field[:3], threads)
+    stepper.advance(0, n_steps, field[3], progress)
+    stepper.close()
+    return stepper.tracks()
 
-    def one(i):
-        Pi = cell_consts(P, cells.moment[i], cells.tail_rate[i], cells.size[i])
-        Ni, NWi = _cell_noise(N, Pi, cells.seed[i])
-        # each thread its own copies of the field specs (the magnet's are written)
-        s0 = spec._replace(centre=spec.centre.copy(), R_mag=spec.R_mag.copy())
-        s1 = spec_end._replace(centre=spec_end.centre.copy(), R_mag=spec_end.R_mag.copy())
-        y = cells.y0[i].copy()
-        advance_cell(y, n_steps, every, dt, float(cells.phase0[i]), s0, s1, A, joints, Pi,
-                     make_workspace(Pi), Ni, NWi, pos[i], axis[i], yaws[i])
-        if progress is not None:
-            progress(1)
 
-    if threads == 1 or n == 1:
-        for i in range(n):
-            one(i)
-    else:
-        with ThreadPoolExecutor(max_workers=min(threads, n)) as pool:
-            for _ in pool.map(one, range(n)):
+class PopulationStepper:
+    """The cells of :func:`run_population`, advanced in pieces: :meth:`advance` moves
+    every cell over the next steps (on threads), keeping their states between calls.
+    Each call rebuilds a cell's constants, noise and scratch from its inputs (a few
+    tens of microseconds beside the steps), so the stepper holds ``y`` and the yaw
+    only."""
+
+    def __init__(self, cells: Cells, n_steps: int, every: int, dt: float, P, N, source,
+                 threads: int = 0):
+        n = cells.y0.shape[0]
+        self.cells, self.every, self.dt, self.P, self.N = cells, every, dt, P, N
+        self.spec, self.spec_end, self.A = source
+        self.rows = n_steps // every + 1
+        self.pos = np.zeros((n, self.rows, 3))
+        self.axis = np.zeros((n, self.rows, 3))
+        self.yaws = np.zeros((n, self.rows))
+        self.y = cells.y0.copy()
+        self.yaw = np.array([body_yaw(q) for q in self.y[:, 3:7]])
+        threads = min(threads or len(os.sched_getaffinity(0)), n)
+        self._pool = ThreadPoolExecutor(threads) if threads > 1 else None
+
+    def advance(self, first: int, n_steps: int, joints, progress=None) -> None:
+        """Advance every cell from step ``first`` over ``n_steps`` steps (``joints``
+        (n_steps + 1, 3) from step ``first`` with the arm, ignored without)."""
+        c, P, N = self.cells, self.P, self.N
+        spec, spec_end = self.spec, self.spec_end
+
+        def one(i):
+            Pi = cell_consts(P, c.moment[i], c.tail_rate[i], c.size[i])
+            Ni, NWi = _cell_noise(N, Pi, c.seed[i])
+            # each thread its own copies of the field specs (the magnet's are written)
+            s0 = spec._replace(centre=spec.centre.copy(), R_mag=spec.R_mag.copy())
+            s1 = spec_end._replace(centre=spec_end.centre.copy(),
+                                   R_mag=spec_end.R_mag.copy())
+            self.yaw[i] = advance_cell(self.y[i], self.yaw[i], first, n_steps, self.every,
+                                       self.dt, float(c.phase0[i]), s0, s1, self.A, joints,
+                                       Pi, make_workspace(Pi), Ni, NWi, self.pos[i],
+                                       self.axis[i], self.yaws[i])
+            if progress is not None:
+                progress(1)
+
+        n = self.y.shape[0]
+        if self._pool is None:
+            for i in range(n):
+                one(i)
+        else:
+            for _ in self._pool.map(one, range(n)):
                 pass
-    return Tracks(pos, axis, yaws, rows)
+
+    def tracks(self) -> Tracks:
+        """The rows written so far (all rows once the run is complete)."""
+        return Tracks(self.pos, self.axis, self.yaws, self.rows)
+
+    def close(self) -> None:
+        """Stop the threads."""
+        if self._pool is not None:
+            self._pool.shutdown()
+            self._pool = None
 
 
 def closed_loop_joints(scenario, P, N, y0, phase0: float):
@@ -221,3 +257,105 @@ def closed_loop_joints(scenario, P, N, y0, phase0: float):
     joints = out[[s.name for s in CLOSED_LOOP_SERIES].index("joint_position")][:rows].copy()
     metrics = {**closed_loop_sim.metrics(S.acc), **rig_metrics(scenario, R, RS)}
     return (*specs, A, joints), metrics, rows - 1
+
+
+def in_view_centroid(y, fov, previous):
+    """The tracked point of ``control.track = "centroid"``: the mean head centre and
+    the mean heading of the cells inside the field of view.
+
+    Parameters
+    ----------
+    y : ndarray (n, 7)
+        Cell states.
+    fov : tuple or None
+        ``(x_min, x_max, y_min, y_max)``, m (``sensing.field_of_view``); None: every
+        cell is in view.
+    previous : ndarray (3,)
+        The last estimate ``[x, y, yaw]`` (m, m, rad, unwrapped).
+
+    Returns
+    -------
+    pose : ndarray (3,)
+        ``[x, y, yaw]``: the centroid and the direction of the mean body axis in the
+        plane, unwrapped next to ``previous[2]``; ``previous`` itself (held) when no
+        cell is in view.
+    count : int
+        Cells in view.
+    """
+    x, yy = y[:, 0], y[:, 1]
+    inside = np.ones(len(x), bool) if fov is None else (
+        (fov[0] <= x) & (x <= fov[1]) & (fov[2] <= yy) & (yy <= fov[3]))
+    count = int(inside.sum())
+    if count == 0:
+        return previous.copy(), 0
+    q = y[inside, 3:7]
+    w, qx, qy, qz = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
+    ex = (1.0 - 2.0 * (qy * qy + qz * qz)).mean()
+    ey = (2.0 * (qx * qy + w * qz)).mean()
+    heading = np.arctan2(ey, ex)
+    yaw = previous[2] + (heading - previous[2] + np.pi) % (2.0 * np.pi) - np.pi
+    return np.array([x[inside].mean(), yy[inside].mean(), yaw]), count
+
+
+def centroid_loop(scenario, P, N, stepper: PopulationStepper):
+    """The closed loop on the centroid of the cells in view (``control.track =
+    "centroid"``), stepped together with the population.
+
+    The controllers read the tracked point of :func:`in_view_centroid`, taken from the
+    true cell states at every camera frame (``sensing.frame_rate``) and held between
+    frames (and while no cell is in view). The loop (``closed_loop.advance`` with
+    ``Rig.external``) advances frame by frame; its own swimmer, the scenario's cell
+    started at the centroid with seed ``simulation.seed``, is not a cell of the
+    population and does not end the run by leaving the field of view. After each frame
+    the cells advance over it under the magnet's recorded joints.
+
+    ``scenario`` has ``initial`` at the start centroid; ``P``, ``N`` are its cell's.
+
+    Returns
+    -------
+    joints : ndarray (steps + 1, 3)
+        The arm's joint values at every swimmer step.
+    tracked : dict
+        ``time`` (frames + 1,) s, ``point`` (frames + 1, 3) the tracked point the
+        controllers read, ``in_view`` (frames + 1,) the number of cells in view.
+    """
+    from mtbsim.simulate import closed_loop, closed_loop_sim
+    from mtbsim.simulate.runs import CLOSED_LOOP_SERIES, RIG_SERIES, make_buffers, step_counts
+
+    sim, sen = scenario.simulation, scenario.sensing
+    n_steps = step_counts(sim.duration, sim.dt, sim.output_interval)[0]
+    frame = max(1, round(1.0 / (sen.frame_rate * sim.dt)))
+    _, _, A, joints0, specs = closed_loop_sim.setup(scenario)
+    init = scenario.initial
+    y0 = stepper.y[0].copy()
+    y0[0], y0[1] = init.position[0], init.position[1]
+    W = make_workspace(P)
+    Ni, NWi = _cell_noise(N, P, N.seed)
+    S = closed_loop.init_state(y0, joints0)
+    m = round(sim.dt / scenario.control.sample_time)
+    R, RS = closed_loop_sim.setup_rig(scenario, P, W, A, joints0, y0)
+    R = R._replace(fov_on=False, external=True)
+    fov = sen.field_of_view
+    point, count = in_view_centroid(stepper.y, fov, np.array(RS.pose))
+    RS.pose[:] = point
+    times, points, counts = [0.0], [point], [count]
+    joints = np.zeros((n_steps + 1, 3))
+    names = [s.name for s in CLOSED_LOOP_SERIES]
+    n_cl = len(CLOSED_LOOP_SERIES)
+    done = 0
+    while done < n_steps:
+        target = min(n_steps, done + frame)
+        out = make_buffers(CLOSED_LOOP_SERIES + RIG_SERIES, target - done + 1)
+        rows, _ = closed_loop.advance(S, target, 1, sim.dt, m, init.tail_phase, *specs, P, W,
+                                      A, Ni, NWi, R, RS, out[:n_cl], out[n_cl:])
+        q = out[names.index("joint_position")][:rows]
+        joints[target + 1 - rows:target + 1] = q
+        stepper.advance(done, target - done, joints[done:target + 1])
+        point, count = in_view_centroid(stepper.y, fov, RS.pose)
+        RS.pose[:] = point
+        times.append(target * sim.dt)
+        points.append(point)
+        counts.append(count)
+        done = target
+    return joints, {"time": np.array(times), "point": np.array(points),
+                    "in_view": np.array(counts)}

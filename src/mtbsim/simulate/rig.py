@@ -63,6 +63,10 @@ class Rig(NamedTuple):
     look_ahead: float
     arrival: float
     target: np.ndarray
+    external: bool = False
+    """The controllers read ``RigState.pose`` as set between calls of the loop (a
+    population's centroid, ``simulate.population.centroid_loop``), not the loop's own
+    cell."""
 
 
 class RigState(NamedTuple):
@@ -137,7 +141,10 @@ def make_rig(scenario: Scenario, h: float, k_align: float):
 def rig_pose(R, S, n, x, y, yaw, magnet_yaw):
     """The pose ``S.pose`` the controllers read from sample ``n`` on (the camera's
     step ``R.C.h``), given the true ``(x, y, yaw)`` there and the magnet's yaw; the
-    camera and the estimator advance by one sample."""
+    camera and the estimator advance by one sample. With ``R.external`` the pose is
+    left as set from outside."""
+    if R.external:
+        return
     if R.camera_on:
         if n == S.next[0]:  # once per sample, also when a chunk resumes at this step
             camera_step(R.C, S.cam, n, x, y, yaw, magnet_yaw)
