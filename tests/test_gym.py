@@ -143,3 +143,30 @@ def test_stable_baselines3_checker_passes(env_id):
         warnings.filterwarnings("ignore", message=".*symmetric and normalized")
         warnings.filterwarnings("ignore", message=".*action space.*normaliz")
         sb3.check_env(env.unwrapped, warn=True)
+
+
+def test_a_population_scenario_gives_the_tracked_cells_environment():
+    """The environment observes cell ``control.track``: the same as a single-cell
+    scenario made of that cell's draws (moment, tail rate, start pose, and its size
+    through the plant), and not the same as another cell's."""
+    from mtbsim.app.config import ConfigError, load_scenario
+    from mtbsim.app.population import draw_cells
+
+    vary = {"swimmer.magnetic_moment": {"low": 1e-16, "high": 3e-16},
+            "size_factor": {"low": 0.8, "high": 1.2},
+            "initial.yaw": {"low": -0.5, "high": 0.5}}
+    pop = {**SHORT, "population": {"size": 3, "seed": 4, "vary": vary}, "control.track": 2}
+    env = SteerEnv(overrides=pop, yaw_spread=0.0)
+    d = draw_cells(load_scenario("paper-i", **pop))
+    assert env.scenario.population is None and env.plant.size_factor == d.size[2]
+    assert env.scenario.swimmer.magnetic_moment == d.moment[2]
+    assert env.scenario.initial.yaw == d.yaw[2]
+    a, _ = _rollout(env, seed=1)
+    b, _ = _rollout(SteerEnv(overrides={**pop, "control.track": 0}, yaw_spread=0.0), seed=1)
+    assert not np.array_equal(a, b)
+    single = SteerEnv(overrides=SHORT)
+    single.reset(seed=1)
+    assert env.plant.P.b == pytest.approx(d.size[2] * single.plant.P.b, rel=1e-12)
+    assert env.plant.P.moment == d.moment[2]
+    with pytest.raises(ConfigError, match=r'^control\.track: "centroid"'):
+        SteerEnv(overrides={**pop, "control.track": "centroid"})

@@ -17,6 +17,11 @@ term is clipped at zero, so the reward never turns positive while a motor
 regenerates. An episode ends (``terminated``) when the cell leaves the camera's field
 of view, and is ``truncated`` at the scenario's duration.
 
+A scenario with a ``[population]`` gives the environment of its tracked cell
+(``control.track``, an index): that cell's drawn moment, tail rate, size and start
+pose. The cells do not interact, so the others would not change what it observes;
+they are not stepped.
+
 ``reset(seed=...)`` seeds everything random: the cell's initial yaw, drawn uniformly
 within ``±yaw_spread`` (default π/6) of the scenario's, and the thermal noise (on in
 Steer-v0 by default) and the camera's noise of a scenario that has them; a seeded
@@ -97,11 +102,10 @@ class SteerEnv(gym.Env):
         self._arguments = (scenario, overrides, render_mode, yaw_spread)
         self.render_mode = render_mode
         self.yaw_spread = float(yaw_spread)
-        overrides = {**self.default_overrides, **(overrides or {}), "control.kind": "python",
-                     "control.command": "magnet"}
-        self.scenario = load_scenario(scenario, **overrides)
+        self.scenario, size = _single_cell(scenario, {**self.default_overrides,
+                                                      **(overrides or {})})
         _warn_if_cold()
-        self.plant = Plant(self.scenario)
+        self.plant = Plant(self.scenario, size_factor=size)
         self.reward_weights = self.scenario.control.reward
         bound = np.full(1, np.pi / 2, dtype=np.float32)
         self.action_space = spaces.Box(-bound, bound, dtype=np.float32)
@@ -206,6 +210,22 @@ class PathFollowEnv(SteerEnv):
 
     def _terminated(self) -> bool:
         return self.plant.lost or self.plant.RS.acc[8] >= 0.0  # lost or path complete
+
+
+def _single_cell(scenario, overrides: dict):
+    """The environment's scenario (commanded from Python at the "magnet" level) and
+    its cell's size factor: a scenario with a ``[population]`` gives its tracked cell
+    (``mtbsim.app.population.tracked_cell``)."""
+    python = {"control.kind": "python", "control.command": "magnet"}
+    loaded = load_scenario(scenario, **overrides)
+    if loaded.population is None:
+        return load_scenario(scenario, **overrides, **python), 1.0
+    from mtbsim.app.population import tracked_cell
+
+    single, size = tracked_cell(loaded)
+    tree = single.model_dump()
+    tree["control"].update(kind="python", command="magnet")
+    return type(single).model_validate(tree), size  # validated as a python-kind loop
 
 
 def _warn_if_cold() -> None:

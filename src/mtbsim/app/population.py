@@ -265,6 +265,35 @@ def _centroid_run(scenario: Scenario, cells, n_steps: int, every: int, P, N, thr
     return joints, tracked, stepper.tracks()
 
 
+def tracked_cell(scenario: Scenario) -> tuple[Scenario, float]:
+    """The single-cell scenario of the population's tracked cell and its size factor.
+
+    Cell ``control.track`` with its drawn moment, tail rate and start pose (and no
+    ``[population]``); its size factor is returned apart (it scales every length of
+    the cell's constants, :func:`~mtbsim.model.swimmer.cell_consts`). What a
+    Gymnasium environment on a population observes: the cells do not interact, so the
+    tracked cell's plant is the same with or without the others.
+
+    Raises
+    ------
+    ConfigError
+        ``control.track = "centroid"`` (one cell is observed).
+    """
+    k = scenario.control.track
+    if k == "centroid":
+        raise ConfigError('control.track: "centroid" in a Gymnasium environment, which '
+                          "observes one cell: set a cell's index")
+    d = draw_cells(scenario)
+    swimmer = scenario.swimmer.model_copy(update={
+        "magnetic_moment": float(d.moment[k]), "tail_rate": float(d.tail_rate[k])})
+    initial = scenario.initial.model_copy(update={
+        "position": tuple(float(x) for x in d.position[k]), "yaw": float(d.yaw[k]),
+        "pitch": float(d.pitch[k]), "tail_phase": float(d.tail_phase[k])})
+    single = scenario.model_copy(update={"population": None, "swimmer": swimmer,
+                                         "initial": initial})
+    return single, float(d.size[k])
+
+
 def rotational_friction(P) -> float:
     """Rotational resistance of the cell about an axis normal to its body axis, N m s:
     ``1 / M_rr`` of the force-free cell (``M = K^-1``) in free space, lying along x,

@@ -23,6 +23,7 @@ from mtbsim.control.commands import CTRL_DRIVE, CommandError, command_shape_erro
 from mtbsim.control.reference import reference_eval
 from mtbsim.model.arm_params import TIME_REFERENCES
 from mtbsim.model.scenario import Scenario
+from mtbsim.model.swimmer import cell_consts, make_workspace
 from mtbsim.physics.dh import ppr_ik_apply
 from mtbsim.simulate import closed_loop, closed_loop_sim
 from mtbsim.simulate.orientation import quaternion_from_ypr
@@ -57,6 +58,9 @@ class Plant:
         gains still set the inner loops of the "magnet" command level).
     record : bool
         Keep the output rows of every period (:meth:`chunk`), as ``mtbsim run`` does.
+    size_factor : float
+        Every length of the scenario's cell times this (a population's cell,
+        :func:`~mtbsim.model.swimmer.cell_consts`); 1: the scenario's cell.
 
     Examples
     --------
@@ -67,7 +71,7 @@ class Plant:
     ...                             obs["swimmer_position"][1], obs["heading_reference"]])
     """
 
-    def __init__(self, scenario: Scenario, record: bool = False):
+    def __init__(self, scenario: Scenario, record: bool = False, size_factor: float = 1.0):
         if scenario.mode != "closed-loop":
             raise ValueError("mode: a plant needs a closed-loop scenario")
         control = scenario.control
@@ -83,6 +87,7 @@ class Plant:
         self.every = max(1, round(sim.output_interval / sim.dt))
         self.level = control.command
         self.record = record
+        self.size_factor = float(size_factor)
         self._m = round(sim.dt / control.sample_time)
         self._phase0 = scenario.initial.tail_phase
         self._rows = self.steps_per_period // self.every + 2
@@ -100,6 +105,9 @@ class Plant:
                              quaternion_from_ypr(init.yaw, init.pitch, init.roll)])
         self.P, self.W, self.A, joints0, (self.spec, self.spec_end) = \
             closed_loop_sim.setup(self.scenario)
+        if self.size_factor != 1.0:
+            self.P = cell_consts(self.P, self.P.moment, self.P.tail_rate, self.size_factor)
+            self.W = make_workspace(self.P)
         if seed is not None and seed != self.scenario.simulation.seed:
             sim = self.scenario.simulation.model_copy(update={"seed": self.seed})
             self.scenario = self.scenario.model_copy(update={"simulation": sim})

@@ -212,9 +212,7 @@ def evaluate_batch(tasks, evaluate=None, metrics=(), series_dir=None) -> list[di
             if evaluate is not None:
                 values = evaluate(task.point)
             elif series_dir is not None:
-                result = simulate(task.scenario)
-                result.save(Path(series_dir) / task.run_id, figures=False)
-                values = result.metrics
+                values = _save_run(task.scenario, Path(series_dir) / task.run_id)
             else:
                 values = _metrics_only(task.scenario)
             row.update(_select(flatten(values), metrics))
@@ -227,6 +225,22 @@ def evaluate_batch(tasks, evaluate=None, metrics=(), series_dir=None) -> list[di
                    cpu_time_s=time.thread_time() - cpu, worker=worker)
         rows.append(row)
     return rows
+
+
+def _save_run(scenario, folder: Path) -> dict:
+    """Simulate one run, save its result into ``folder`` (a population's files for a
+    scenario with a ``[population]``, on one thread) and return its metrics."""
+    if scenario.population is None:
+        result = simulate(scenario)
+        result.save(folder, figures=False)
+        return result.metrics
+    from mtbsim.app.population import simulate_population
+    from mtbsim.app.population_io import write_population
+
+    result = simulate_population(scenario, threads=1)
+    folder.mkdir(parents=True, exist_ok=True)
+    write_population(result, folder, figures=False)
+    return result.metrics
 
 
 def default_workers() -> int:
