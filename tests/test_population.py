@@ -2,7 +2,10 @@
 and the population experiments (Langevin alignment, U-turn times) as statistical tests.
 """
 
+import json
+
 import numpy as np
+import pyarrow.parquet as pq
 import pytest
 from scipy import stats
 
@@ -263,13 +266,43 @@ def test_animate_renders_a_population(tmp_path):
         assert im.n_frames >= 2
 
 
-def test_single_cell_commands_refuse_a_population_with_one_line(tmp_path, capsys):
-    from mtbsim.app.cli import main
+def test_plot_export_and_report_read_a_population_folder(tmp_path, capsys):
+    import scipy.io
 
-    assert main(["run", "population-uturn", "--set", "population.size=2", "--duration",
-                 "20 ms", "--out", str(tmp_path), "--name", "pop", "--quiet",
+    from mtbsim.app.cli import main
+    from mtbsim.app.population_io import load_population
+
+    assert main(["run", "population-uturn", "--set", "population.size=3", "--duration",
+                 "30 ms", "--out", str(tmp_path), "--name", "pop", "--quiet",
                  "--no-figures"]) == 0
+    folder = tmp_path / "pop"
+    saved = load_population(folder)
+    fresh = simulate_population(load_scenario("population-uturn", **{
+        "population.size": 3, "simulation.duration": 0.03}), threads=1)
+    np.testing.assert_array_equal(saved.position, fresh.position)
+    assert saved.metrics == json.loads(json.dumps(fresh.metrics))
+    np.testing.assert_array_equal(saved.cells.moment, fresh.cells.moment)
+    # plot: the microscope's view and the metrics, in the format asked for
+    assert main(["plot", str(folder), "--format", "svg", "--out", str(tmp_path / "fig")]) == 0
+    assert sorted(p.name for p in (tmp_path / "fig").iterdir()) == [
+        "population.svg", "tracks.svg"]
+    # export: .mat with a cell dimension, parquet the tracks table
+    assert main(["export", str(folder), "--to", "mat"]) == 0
+    mat = scipy.io.loadmat(folder / "result.mat", squeeze_me=False)
+    assert mat["position"].shape == saved.position.shape == (3, len(saved.time), 3)
+    np.testing.assert_array_equal(mat["position"], saved.position)
+    np.testing.assert_array_equal(mat["cells"]["magnetic_moment"][0, 0].ravel(),
+                                  saved.cells.moment)
+    assert main(["export", str(folder), "--to", "parquet"]) == 0
+    assert pq.read_table(folder / "result.parquet").equals(
+        pq.read_table(folder / "tracks.parquet"))
+    # report: the population metrics and the microscope figure
+    assert main(["report", str(folder)]) == 0
+    text = (folder / "report.html").read_text()
+    assert "Population metrics" in text and "alt='tracks'" in text
+    assert f"{saved.metrics['fraction_within_final']:.6g}" in text
     capsys.readouterr()
-    assert main(["report", str(tmp_path / "pop")]) == 2
+    (folder / "cells.parquet").unlink()
+    assert main(["report", str(folder), "--force"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "a population result" in err[0]
+    assert len(err) == 1 and "missing cells.parquet" in err[0]

@@ -56,8 +56,14 @@ def _centroid_scenario(**extra):
             "initial.yaw": {"low": -1.0, "high": 1.0}}}, **extra})
 
 
-def test_centroid_tracking_brings_the_centroid_to_the_target():
+def test_centroid_tracking_brings_the_centroid_to_the_target(tmp_path):
+    from mtbsim.app.population_io import load_population, write_population
+
     r = simulate_population(_centroid_scenario(), threads=2)
+    write_population(r, tmp_path)
+    saved = load_population(tmp_path).series["tracked_point"]
+    for key, value in r.series["tracked_point"].items():
+        np.testing.assert_array_equal(saved[key], value)
     m, tracked = r.metrics["tracked_centroid"], r.series["tracked_point"]
     assert m["frames_without_cells_in_view"] == 0
     # the last frame's tracked point is the cells' mean at the run's end

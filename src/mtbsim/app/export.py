@@ -103,10 +103,20 @@ def _parquet(dataset, path: Path) -> None:
 def export(directory, fmt: str, out=None, force: bool = False) -> Path:
     """Write the series of the result folder ``directory`` as ``fmt`` (csv, mat,
     parquet) to ``out`` (default: ``directory/result.<suffix>``); returns the path.
+    A population folder gives its tracks
+    (:func:`mtbsim.app.population_io.export_population`).
 
     An existing file is kept unless ``force``; the file appears whole or not at all.
     """
+    from mtbsim.app.population_io import export_population, is_population, load_population
+
     suffix = FORMATS[fmt]
+    if is_population(directory):  # the tracks table; .mat with a cell dimension
+        population = load_population(directory)
+        path = output_path(out, Path(directory) / f"result{suffix}", (suffix,), force)
+        with atomic(path) as tmp:
+            export_population(population, fmt, tmp)
+        return path
     result = load_result(directory)
     path = output_path(out, Path(directory) / f"result{suffix}", (suffix,), force)
     writer = {"csv": _csv, "mat": _mat, "parquet": _parquet}[fmt]

@@ -331,10 +331,12 @@ def plot_saved(directory, out=None, fmt: str = "png", dpi: float = 100,
         When ``out`` is another folder that holds files and ``force`` is not set (its
         files could be figures of the same name, and would be replaced).
     """
+    from mtbsim.app.population_io import is_population
     from mtbsim.app.result import OutputError
     from mtbsim.app.saved import load_result
 
-    result = load_result(directory)
+    population = is_population(directory)
+    result = None if population else load_result(directory)
     out = Path(directory) if out is None else Path(out)
     if (not force and out.is_dir() and not out.samefile(directory)
             and any(out.iterdir())):
@@ -343,7 +345,12 @@ def plot_saved(directory, out=None, fmt: str = "png", dpi: float = 100,
     from mtbsim.app.result import record_files
 
     out.mkdir(parents=True, exist_ok=True)
-    files = save_figures(result.series(), out, scenario=result.scenario, fmt=fmt, dpi=dpi,
-                         inset=inset)
+    if population:  # the microscope's view of every track and the population metrics
+        from mtbsim.app.population_io import load_population, population_figures
+
+        files = population_figures(load_population(directory), out, fmt=fmt, dpi=dpi)
+    else:
+        files = save_figures(result.series(), out, scenario=result.scenario, fmt=fmt,
+                             dpi=dpi, inset=inset)
     record_files(out, [f.name for f in files])  # in a result folder: mtbsim's own files
     return files

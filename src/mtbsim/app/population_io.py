@@ -119,6 +119,15 @@ def write_netcdf(r: PopulationResult, path: Path, attrs: dict) -> None:
         if "mean_cos_field" in r.series:
             var("mean_cos_field", ("time",), r.series["mean_cos_field"], "1",
                 "mean cosine between body axis and field")
+        if "tracked_point" in r.series:  # control.track = "centroid"
+            tp = r.series["tracked_point"]
+            f.dimensions["frame"] = len(tp["time"])
+            var("frame_time", ("frame",), tp["time"], "s", "camera frame time")
+            var("tracked_point", ("frame", "xyz"), tp["point"], "m, m, rad",
+                "tracked point the controllers read: centroid x, y of the cells in view "
+                "and their mean heading (unwrapped)")
+            var("cells_in_view", ("frame",), tp["in_view"].astype(np.int32), "1",
+                "cells in the field of view")
         if r.magnet is not None:
             f.dimensions["joint"] = 3
             var("joint_position", ("time", "joint"), r.magnet, "1",
@@ -126,7 +135,7 @@ def write_netcdf(r: PopulationResult, path: Path, attrs: dict) -> None:
         f.attrs.update({k: netcdf_attribute(a) for k, a in global_attributes(attrs).items()})
 
 
-def microscope_figure(r: PopulationResult, path: Path) -> Path:
+def microscope_figure(r: PopulationResult, path: Path, dpi: float = 110) -> Path:
     """Top view of every cell's track, as the microscope sees them (um), with the
     start (dot) and end (cross) of each and the target disc."""
     from matplotlib.figure import Figure
@@ -151,8 +160,11 @@ def microscope_figure(r: PopulationResult, path: Path) -> Path:
     ax.add_patch(Circle(target, r.metrics["radius_m"] * UM, fill=False, ls="--",
                         color="tab:red", label="target radius"))
     if r.magnet is not None:
-        ax.set_title(f"{xy.shape[0]} cells; the controllers follow cell "
-                     f"{r.scenario.control.track}", loc="left", fontsize=10)
+        track = r.scenario.control.track
+        whom = ("the centroid of the cells in view" if track == "centroid"
+                else f"cell {track}")
+        ax.set_title(f"{xy.shape[0]} cells; the controllers follow {whom}", loc="left",
+                     fontsize=10)
     else:
         ax.set_title(f"{xy.shape[0]} cells (colour: log magnetic moment)", loc="left",
                      fontsize=10)
@@ -161,11 +173,11 @@ def microscope_figure(r: PopulationResult, path: Path) -> Path:
     ax.set_aspect("equal", adjustable="datalim")
     ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.1), ncol=3, frameon=False,
               fontsize=8)
-    fig.savefig(path, dpi=110, bbox_inches="tight")
+    fig.savefig(path, dpi=dpi, bbox_inches="tight")
     return path
 
 
-def metrics_figure(r: PopulationResult, path: Path) -> Path:
+def metrics_figure(r: PopulationResult, path: Path, dpi: float = 110) -> Path:
     """Fraction within the target radius and spread over time (and the mean alignment
     with the field for a uniform field)."""
     from matplotlib.figure import Figure
@@ -183,7 +195,7 @@ def metrics_figure(r: PopulationResult, path: Path) -> Path:
         axes[2].plot(r.time, r.series["mean_cos_field"])
         axes[2].set_ylabel("mean cos(axis, B)")
     axes[-1].set_xlabel("time (s)")
-    fig.savefig(path, dpi=110, bbox_inches="tight")
+    fig.savefig(path, dpi=dpi, bbox_inches="tight")
     return path
 
 
@@ -268,3 +280,102 @@ class PopulationScene:
         self.clock.set_text(f"t = {self.t[i]:7.3f} s")
         self.fig.canvas.draw()
         return np.asarray(self.fig.canvas.buffer_rgba())[:, :, :3].copy()
+
+
+def is_population(directory) -> bool:
+    """Whether ``directory`` holds a population run (its ``tracks.parquet``)."""
+    return (Path(directory) / "tracks.parquet").is_file()
+
+
+POPULATION_FILES = ("result.nc", "cells.parquet", "metrics.json", "scenario.toml")
+"""Files :func:`load_population` reads."""
+
+
+def load_population(directory) -> PopulationResult:
+    """The :class:`PopulationResult` of a saved population folder (``result.nc`` with
+    its ``cell`` dimension, ``cells.parquet``, ``metrics.json``, ``scenario.toml``).
+
+    Raises
+    ------
+    ConfigError
+        A file of the run is missing (named).
+    """
+    import h5netcdf
+    import pyarrow.parquet as pq
+
+    from mtbsim.app.config import ConfigError, load_scenario
+    from mtbsim.app.population import CellDraws
+
+    directory = Path(directory)
+    missing = [f for f in POPULATION_FILES if not (directory / f).is_file()]
+    if missing:
+        raise ConfigError(f"{directory}: not a population result folder (missing "
+                          f"{', '.join(missing)})")
+    with h5netcdf.File(directory / "result.nc", "r") as f:
+        v = f.variables
+        data = {name: np.asarray(v[name][...]) for name in v}
+    cells = {k: np.asarray(c) for k, c in
+             pq.read_table(directory / "cells.parquet").to_pydict().items()}
+    draws = CellDraws(
+        position=np.stack([cells["x0"], cells["y0"], cells["z0"]], 1), yaw=cells["yaw0"],
+        pitch=cells["pitch0"], tail_phase=cells["tail_phase0"],
+        moment=cells["magnetic_moment"], tail_rate=cells["tail_rate"],
+        size=cells["size_factor"], seed=cells["noise_seed"].astype(np.uint64))
+    drawn = {"particle", "x0", "y0", "z0", "yaw0", "pitch0", "tail_phase0",
+             "magnetic_moment", "tail_rate", "size_factor", "noise_seed"}
+    series = {k: data[k] for k in ("fraction_within", "spread", "centroid",
+                                   "mean_cos_field") if k in data}
+    if "tracked_point" in data:
+        series["tracked_point"] = {"time": data["frame_time"], "point": data["tracked_point"],
+                                   "in_view": data["cells_in_view"]}
+    provenance = directory / "provenance.json"
+    return PopulationResult(
+        scenario=load_scenario(directory / "scenario.toml"), time=data["time"],
+        position=data["position"], axis=data["body_axis"], yaw=data["yaw"], cells=draws,
+        metrics=json.loads((directory / "metrics.json").read_text()),
+        cell_metrics={k: c for k, c in cells.items() if k not in drawn}, series=series,
+        provenance=json.loads(provenance.read_text()) if provenance.is_file() else {},
+        magnet=data.get("joint_position"))
+
+
+POPULATION_FIGURES = ("tracks", "population")
+"""The figures of a population run: the microscope's top view and the metrics."""
+
+
+def population_figures(r: PopulationResult, out: Path, fmt: str = "png",
+                       dpi: float = 110) -> list[Path]:
+    """Draw :data:`POPULATION_FIGURES` into the folder ``out`` as ``fmt``."""
+    return [microscope_figure(r, out / f"tracks.{fmt}", dpi),
+            metrics_figure(r, out / f"population.{fmt}", dpi)]
+
+
+def export_population(r: PopulationResult, fmt: str, path: Path) -> None:
+    """Write the population as ``fmt``: csv and parquet the tidy tracks table (trackpy's
+    columns, um), mat one variable per quantity with a cell dimension (SI: ``time``
+    (rows,), ``position`` and ``body_axis`` (cells, rows, 3), ``yaw`` (cells, rows),
+    ``cells`` a struct of the per-cell draws and metrics, ``units``)."""
+    if fmt == "csv":
+        _csv(tracks_table(r), TRACK_UNITS, path)
+        return
+    meta = {"mtbsim_version": str(r.provenance.get("mtbsim_version", "")),
+            "scenario_name": r.scenario.name, "seed": str(r.scenario.population.seed)}
+    if fmt == "parquet":
+        _parquet(tracks_table(r), TRACK_UNITS, TRACK_NAMES, path, meta)
+        return
+    import scipy.io
+
+    from mtbsim.app.config import scenario_to_toml
+
+    cells = cells_table(r)
+    units = {"time": "s", "position": "m", "body_axis": "1", "yaw": "rad",
+             **{f"cells.{k}": CELL_UNITS[k] for k in cells}}
+    content = {"time": r.time, "position": r.position, "body_axis": r.axis, "yaw": r.yaw,
+               "cells": {k: v.astype(float) for k, v in cells.items()},
+               "units": {k.replace(".", "_"): u for k, u in units.items()},
+               "dimensions": "position, body_axis: (cell, time, xyz); yaw: (cell, time)",
+               "scenario_toml": scenario_to_toml(r.scenario), **meta}
+    if r.magnet is not None:
+        content["joint_position"] = r.magnet
+    with path.open("wb") as f:  # long names: MATLAB takes 63 characters
+        scipy.io.savemat(f, content, do_compression=True, oned_as="column",
+                         long_field_names=True)

@@ -12,6 +12,8 @@ import html
 import tempfile
 from pathlib import Path
 
+import numpy as np
+
 from mtbsim.app.saved import atomic, load_result, output_path
 
 FIGURES = ("tracking_xy", "heading", "errors", "rig_topview", "rig_errors", "trajectory",
@@ -193,13 +195,61 @@ def render_html(result, directory: Path) -> str:
             f"<body>\n{body}\n</body></html>\n")
 
 
+def render_population_html(r, directory: Path) -> str:
+    """The report of a population run: the scenario and population summary, the
+    population metrics, the microscope's view of every track and the metrics over
+    time, the per-cell table's summary and the provenance."""
+    from mtbsim.app.population_io import population_figures
+
+    sc, pop = r.scenario, r.scenario.population
+    track = sc.control.track if sc.mode == "closed-loop" else "—"
+    summary = [*_summary(sc), ("cells", pop.size), ("population seed", pop.seed),
+               ("varied per cell", ", ".join(pop.vary) or "—"),
+               ("controllers follow", f"cell {track}" if isinstance(track, int) else track)]
+    cells = [(f"{k}: median (min – max)",
+              f"{np.nanmedian(v):.4g} ({np.nanmin(v):.4g} – {np.nanmax(v):.4g})")
+             for k, v in r.cell_metrics.items() if np.isfinite(v).any()]
+    tables = [f"<div><h2>Scenario</h2>{_rows(summary)}</div>",
+              f"<div><h2>Population metrics</h2>"
+              f"{_rows((metric_label(k), v) for k, v in _flatten(r.metrics))}</div>",
+              f"<div><h2>Per cell</h2>{_rows(cells)}<p>every cell: cells.parquet, "
+              "cells.csv</p></div>"]
+    parts = [f"<h1>{_e(sc.name)}</h1>",
+             f"<p class='lead'>{_e(' '.join(sc.description.split()))}</p>",
+             f"<div class='tables'>{''.join(tables)}</div>", "<h2>Figures</h2>"]
+    with tempfile.TemporaryDirectory() as tmp:
+        for path in population_figures(r, Path(tmp)):
+            data = base64.b64encode(path.read_bytes()).decode("ascii")
+            parts.append(f"<figure><img alt='{path.stem}' src='data:image/png;base64,"
+                         f"{data}'><figcaption>{_e(path.name)}</figcaption></figure>")
+    from mtbsim.app.config import scenario_to_toml
+
+    parts += ["<h2>Provenance</h2>",
+              _rows([(k, v) for k, v in r.provenance.items()]
+                    + [("result folder", directory)]),
+              "<details><summary>resolved scenario (SI units)</summary>"
+              f"<pre>{_e(scenario_to_toml(sc))}</pre></details>"]
+    body = "\n".join(parts)
+    return (f"<!DOCTYPE html>\n<html lang='en'><head><meta charset='utf-8'>"
+            f"<title>mtbsim report: {_e(sc.name)}</title><style>{_STYLE}</style></head>"
+            f"<body>\n{body}\n</body></html>\n")
+
+
 def write_report(directory, out=None, force: bool = False) -> Path:
     """Write the HTML report of the result folder ``directory`` to ``out`` (default:
-    ``directory/report.html``); an existing file is kept unless ``force``."""
+    ``directory/report.html``); an existing file is kept unless ``force``. A
+    population folder gives :func:`render_population_html`."""
+    from mtbsim.app.population_io import is_population, load_population
+
     directory = Path(directory)
-    result = load_result(directory)
-    path = output_path(out, directory / "report.html", (".html", ".htm"), force)
-    text = render_html(result, directory)
+    if is_population(directory):
+        population = load_population(directory)
+        path = output_path(out, directory / "report.html", (".html", ".htm"), force)
+        text = render_population_html(population, directory)
+    else:
+        result = load_result(directory)
+        path = output_path(out, directory / "report.html", (".html", ".htm"), force)
+        text = render_html(result, directory)
     with atomic(path) as tmp:
         tmp.write_text(text, encoding="utf-8")
     return path
