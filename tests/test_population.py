@@ -208,8 +208,9 @@ def test_uturn_times_follow_the_moment_distribution():
     measured, predicted = r.cell_metrics["uturn_time_s"], r.cell_metrics[
         "uturn_time_predicted_s"]
     assert u["fraction_turned"] == 1.0
-    # measured: 0.6-0.7 tau (docs/validation.md, "Populations")
-    assert 0.4 < u["median_s"] / np.median(predicted) < 1.2
+    # measured: median 0.84 tau at this step, 0.93 at 0.05 ms; a rigid dipole with the
+    # same f_r: 0.93 (docs/validation.md, "Populations")
+    assert 0.7 < u["median_s"] / np.median(predicted) < 1.1
     # the spread follows the moments (predicted times span a factor ~4; the thermal
     # start angle adds ~20 %)
     assert stats.spearmanr(measured, predicted).statistic > 0.6
