@@ -124,3 +124,22 @@ def test_the_path_following_vector_env_matches_the_sync_one():
                        overrides=short)
     assert isinstance(ours.unwrapped, PlantVectorEnv)  # the default mode for these ids
     _assert_same(_run(ours, actions, seed=1), _run(ref, actions, seed=1))
+
+
+def test_a_masked_reset_resets_those_environments_only_as_gymnasium_does():
+    actions = _actions(3, 2, seed=9)
+    mask = np.array([True, False, True])
+    runs = []
+    for vec in (SteerVectorEnv(3, overrides=SHORT),
+                gym.make_vec("mtbsim/Steer-v0", num_envs=3, vectorization_mode="sync",
+                             overrides=SHORT)):
+        out = _run(vec, actions, seed=4)
+        obs, info = vec.reset(seed=[30, 31, 32], options={"reset_mask": mask})
+        out.append((obs, None, None, None, info))
+        out.append(vec.step(actions[0]))
+        runs.append(out)
+    _assert_same(*runs)
+    np.testing.assert_array_equal(runs[0][-2][0][1], runs[0][-3][0][1])  # kept
+    assert not np.array_equal(runs[0][-2][0][0], runs[0][-3][0][0])  # reset
+    with pytest.raises(ValueError, match=r"reset_mask"):
+        SteerVectorEnv(2, overrides=SHORT).reset(options={"reset_mask": np.array([1, 0])})

@@ -17,7 +17,8 @@ Conventions are Gymnasium's (those of :class:`gymnasium.vector.SyncVectorEnv`):
 ``autoreset_mode`` "NextStep" (default: the step after an episode's end resets that
 environment, ignores its action and returns reward 0) or "SameStep" (the ending step
 returns the reset observation, the final one in ``info["final_obs"]`` and
-``info["final_info"]``); infos are dicts of arrays with their ``_key`` masks.
+``info["final_info"]``); infos are dicts of arrays with their ``_key`` masks;
+``reset(options={"reset_mask": mask})`` resets the environments of ``mask`` only.
 """
 
 import os
@@ -78,6 +79,7 @@ class PlantVectorEnv(VectorEnv):
         self._pool = ThreadPoolExecutor(self.threads) if self.threads > 1 else None
         self._chunks = np.array_split(np.arange(self.num_envs), self.threads)
         self._autoreset = np.zeros(self.num_envs, dtype=bool)
+        self._obs = np.zeros(self.observation_space.shape, self.observation_space.dtype)
 
     def _map(self, work, items):
         """``work(i, item)`` for every environment, on the threads; results in order."""
@@ -89,19 +91,31 @@ class PlantVectorEnv(VectorEnv):
         return [r for part in self._pool.map(chunk, self._chunks) for r in part]
 
     def reset(self, *, seed=None, options=None):
-        """Reset every environment: see the module docstring for ``seed``."""
+        """Reset every environment (see the module docstring for ``seed``), or those of
+        ``options["reset_mask"]`` (a bool array (N,)), whose rows alone change."""
         if seed is None:
             seed = [None] * self.num_envs
         elif isinstance(seed, int | np.integer):
             seed = [int(seed) + i for i in range(self.num_envs)]
         if len(seed) != self.num_envs:
             raise ValueError(f"seed: {len(seed)} seeds for num_envs={self.num_envs}")
-        results = self._map(lambda i, s: self.envs[i].reset(seed=s, options=options), seed)
-        self._autoreset[:] = False
+        options = dict(options or {})
+        mask = np.asarray(options.pop("reset_mask", np.ones(self.num_envs, bool)))
+        if mask.shape != (self.num_envs,) or mask.dtype != bool:
+            raise ValueError(f"options['reset_mask']: expected a bool array of shape "
+                             f"({self.num_envs},), got {mask!r}")
+
+        def reset_one(i, s):
+            return self.envs[i].reset(seed=s, options=options) if mask[i] else None
+
+        results = self._map(reset_one, seed)
         infos = {}
-        for i, (_, info) in enumerate(results):
-            infos = self._add_info(infos, info, i)
-        return np.stack([obs for obs, _ in results]), infos
+        for i, result in enumerate(results):
+            if result is not None:
+                self._obs[i] = result[0]
+                infos = self._add_info(infos, result[1], i)
+        self._autoreset[mask] = False
+        return self._obs.copy(), infos
 
     def _step_one(self, i, action):
         env = self.envs[i]
@@ -124,12 +138,12 @@ class PlantVectorEnv(VectorEnv):
             if final is not None:
                 infos = self._add_info(infos, final, i)
             infos = self._add_info(infos, info, i)
-        obs = np.stack([r[0] for r in results])
+        obs = np.stack([r[0] for r in results], out=self._obs)
         rewards = np.array([r[1] for r in results], dtype=np.float64)
         terminated = np.array([r[2] for r in results], dtype=bool)
         truncated = np.array([r[3] for r in results], dtype=bool)
         self._autoreset = terminated | truncated
-        return obs, rewards, terminated, truncated, infos
+        return obs.copy(), rewards, terminated, truncated, infos
 
     def close_extras(self, **kwargs):
         """Stop the threads."""
