@@ -165,6 +165,8 @@ def _constraints(info: FieldInfo) -> str:
 
 def _type(annotation, dimension: str | None) -> str:
     members = _members(annotation)
+    if len(members) > 1 and type(None) not in typing.get_args(_bare(annotation)):
+        return " or ".join(_type(m, dimension) for m in members)  # e.g. an index or a word
     optional = len(members) == 1 and members[0] is not annotation
     annotation = members[0]
     origin = typing.get_origin(annotation)
