@@ -143,3 +143,18 @@ def test_a_masked_reset_resets_those_environments_only_as_gymnasium_does():
     assert not np.array_equal(runs[0][-2][0][0], runs[0][-3][0][0])  # reset
     with pytest.raises(ValueError, match=r"reset_mask"):
         SteerVectorEnv(2, overrides=SHORT).reset(options={"reset_mask": np.array([1, 0])})
+
+
+def test_a_cold_kernel_cache_is_announced_once_for_all_the_plants(monkeypatch, caplog):
+    import logging
+
+    import mtbsim.app.kernels as kernels
+
+    monkeypatch.setattr(kernels, "is_cold", lambda mode: mode == "closed-loop")
+    with caplog.at_level(logging.WARNING, logger="mtbsim"):
+        SteerVectorEnv(3, overrides=SHORT)
+    messages = [r.getMessage() for r in caplog.records]
+    assert len(messages) == 1 and "compiling the kernels" in messages[0]
+    with caplog.at_level(logging.WARNING, logger="mtbsim"):
+        logging.getLogger("mtbsim").warning("after")  # the filter is gone
+    assert caplog.records[-1].getMessage() == "after"

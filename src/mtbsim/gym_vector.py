@@ -21,8 +21,10 @@ returns the reset observation, the final one in ``info["final_obs"]`` and
 ``reset(options={"reset_mask": mask})`` resets the environments of ``mask`` only.
 """
 
+import logging
 import os
 from concurrent.futures import ThreadPoolExecutor
+from contextlib import contextmanager
 
 import gymnasium as gym
 import numpy as np
@@ -66,7 +68,10 @@ class PlantVectorEnv(VectorEnv):
             raise ValueError("autoreset_mode 'Disabled': expected 'NextStep' or 'SameStep'")
         kwargs.pop("max_episode_steps", None)  # make_vec passes the spec's (None)
         self.num_envs = int(num_envs)
-        self.envs = [gym.make(env_id, **kwargs).unwrapped for _ in range(self.num_envs)]
+        self.envs = [gym.make(env_id, **kwargs).unwrapped]
+        with _once(logging.getLogger("mtbsim")):  # a cold cache is announced once
+            self.envs += [gym.make(env_id, **kwargs).unwrapped
+                          for _ in range(self.num_envs - 1)]
         first = self.envs[0]
         self.render_mode = first.render_mode
         self.metadata = {**first.metadata, "autoreset_mode": mode}
@@ -150,6 +155,20 @@ class PlantVectorEnv(VectorEnv):
         if self._pool is not None:
             self._pool.shutdown()
             self._pool = None
+
+
+@contextmanager
+def _once(logger: logging.Logger):
+    """Drop ``logger``'s warnings within the block (the other plants' construction
+    repeats the first one's)."""
+    def drop(record):
+        return record.levelno != logging.WARNING
+
+    logger.addFilter(drop)
+    try:
+        yield
+    finally:
+        logger.removeFilter(drop)
 
 
 class SteerVectorEnv(PlantVectorEnv):
