@@ -22,8 +22,8 @@ import argparse
 
 import numpy as np
 
-from mtbsim.app.config import build_scenario, load_scenario
-from mtbsim.app.population import _setup, rotational_friction, simulate_population
+from mtbsim.app.config.loading import build_scenario, load_scenario
+from mtbsim.app.run.population import _setup, rotational_friction, simulate_population
 from mtbsim.physics.brownian import BOLTZMANN
 
 BULK = {"swimmer": {"species": "msr1"}, "wall": {"enabled": False},

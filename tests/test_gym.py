@@ -106,7 +106,7 @@ def test_the_energy_term_never_pays(monkeypatch):
 
 
 def test_a_cold_kernel_cache_is_announced_through_logging(monkeypatch, caplog):
-    import mtbsim.app.kernels as kernels
+    import mtbsim.app.run.kernels as kernels
 
     monkeypatch.setattr(kernels, "is_cold", lambda mode: mode == "closed-loop")
     with caplog.at_level(logging.WARNING, logger="mtbsim"):
@@ -149,8 +149,8 @@ def test_a_population_scenario_gives_the_tracked_cells_environment():
     """The environment observes cell ``control.track``: the same as a single-cell
     scenario made of that cell's draws (moment, tail rate, start pose, and its size
     through the plant), and not the same as another cell's."""
-    from mtbsim.app.config import ConfigError, load_scenario
-    from mtbsim.app.population import draw_cells
+    from mtbsim.app.config.loading import ConfigError, load_scenario
+    from mtbsim.app.config.population import draw_cells
 
     vary = {"swimmer.magnetic_moment": {"low": 1e-16, "high": 3e-16},
             "size_factor": {"low": 0.8, "high": 1.2},

@@ -148,7 +148,7 @@ def test_a_masked_reset_resets_those_environments_only_as_gymnasium_does():
 def test_a_cold_kernel_cache_is_announced_once_for_all_the_plants(monkeypatch, caplog):
     import logging
 
-    import mtbsim.app.kernels as kernels
+    import mtbsim.app.run.kernels as kernels
 
     monkeypatch.setattr(kernels, "is_cold", lambda mode: mode == "closed-loop")
     with caplog.at_level(logging.WARNING, logger="mtbsim"):

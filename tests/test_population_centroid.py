@@ -4,8 +4,8 @@ the cells in the camera's field of view."""
 import numpy as np
 import pytest
 
-from mtbsim.app.config import ConfigError, load_scenario
-from mtbsim.app.population import simulate_population
+from mtbsim.app.config.loading import ConfigError, load_scenario
+from mtbsim.app.run.population import simulate_population
 from mtbsim.simulate.orientation import quaternion_from_ypr
 from mtbsim.simulate.population import in_view_centroid
 
@@ -57,7 +57,7 @@ def _centroid_scenario(**extra):
 
 
 def test_centroid_tracking_brings_the_centroid_to_the_target(tmp_path):
-    from mtbsim.app.population_io import load_population, write_population
+    from mtbsim.app.results.population_io import load_population, write_population
 
     r = simulate_population(_centroid_scenario(), threads=2)
     write_population(r, tmp_path)

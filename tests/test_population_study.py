@@ -4,8 +4,8 @@ point, and writes the population's files per run on request."""
 
 import pyarrow.parquet as pq
 
-from mtbsim.app.config import load_scenario
-from mtbsim.app.population import simulate_population
+from mtbsim.app.config.loading import load_scenario
+from mtbsim.app.run.population import simulate_population
 from mtbsim.app.studies import run_study
 
 OVERRIDES = {"simulation.duration": 0.2, "simulation.output_interval": 0.01,

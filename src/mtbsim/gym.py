@@ -47,18 +47,20 @@ through :mod:`logging` (logger ``mtbsim``) says so.
 """
 
 import logging
+from pathlib import Path
 
-from mtbsim.app.extras import require
+from mtbsim.app.config.extras import require
 
 require("gym", "mtbsim.gym")
 
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
+from numpy.typing import ArrayLike, NDArray
 
-from mtbsim.app.config import load_scenario
+from mtbsim.app.config.loading import load_scenario
+from mtbsim.app.run.plant import Plant
 from mtbsim.control.guidance import G_CROSS
-from mtbsim.simulate.plant import Plant
 
 __all__ = ["PathFollowEnv", "SteerEnv"]
 
@@ -92,7 +94,7 @@ class SteerEnv(gym.Env):
     default_overrides = {"noise.thermal": True}  # noqa: RUF012
     """Steer-v0 on paper-i with thermal noise, so that seeds differ."""
 
-    def __init__(self, scenario="paper-i", overrides: dict | None = None,
+    def __init__(self, scenario: str | Path = "paper-i", overrides: dict | None = None,
                  render_mode: str | None = None, yaw_spread: float = np.pi / 6):
         if render_mode is not None:
             raise ValueError(f"render_mode {render_mode!r}: this environment draws "
@@ -133,7 +135,8 @@ class SteerEnv(gym.Env):
         space = self.observation_space
         return np.clip(vec.astype(np.float32), space.low, space.high)
 
-    def reset(self, *, seed=None, options=None):
+    def reset(self, *, seed: int | None = None,
+              options: dict | None = None) -> tuple[NDArray[np.float32], dict]:
         super().reset(seed=seed)
         initial = self.scenario.initial
         yaw = initial.yaw + self.np_random.uniform(-self.yaw_spread, self.yaw_spread)
@@ -142,7 +145,7 @@ class SteerEnv(gym.Env):
         self._obs = self.plant.reset(seed=int(self.np_random.integers(2**31 - 1)))
         return self._vector(self._obs), {"time": self._obs["time"]}
 
-    def step(self, action):
+    def step(self, action: ArrayLike) -> tuple[NDArray[np.float32], float, bool, bool, dict]:
         action = np.asarray(action, dtype=float).reshape(-1)
         if action.shape != (1,) or not np.isfinite(action[0]):
             raise ValueError(f"action must be one finite number, got {action!r}")
@@ -182,7 +185,7 @@ class PathFollowEnv(SteerEnv):
 
     default_overrides = {}  # noqa: RUF012  (path-square has its noise)
 
-    def __init__(self, scenario="path-square", overrides: dict | None = None,
+    def __init__(self, scenario: str | Path = "path-square", overrides: dict | None = None,
                  render_mode: str | None = None, yaw_spread: float = np.pi / 6):
         super().__init__(scenario, overrides, render_mode, yaw_spread)
         from mtbsim.model.guidance_params import PathReference
@@ -215,12 +218,12 @@ class PathFollowEnv(SteerEnv):
 def _single_cell(scenario, overrides: dict):
     """The environment's scenario (commanded from Python at the "magnet" level) and
     its cell's size factor: a scenario with a ``[population]`` gives its tracked cell
-    (``mtbsim.app.population.tracked_cell``)."""
+    (``mtbsim.app.run.population.tracked_cell``)."""
     python = {"control.kind": "python", "control.command": "magnet"}
     loaded = load_scenario(scenario, **overrides)
     if loaded.population is None:
         return load_scenario(scenario, **overrides, **python), 1.0
-    from mtbsim.app.population import tracked_cell
+    from mtbsim.app.run.population import tracked_cell
 
     single, size = tracked_cell(loaded)
     tree = single.model_dump()
@@ -230,7 +233,7 @@ def _single_cell(scenario, overrides: dict):
 
 def _warn_if_cold() -> None:
     """Warn (logging) when the closed-loop kernels are not yet in numba's cache."""
-    from mtbsim.app.kernels import COMPILE_SECONDS, is_cold
+    from mtbsim.app.run.kernels import COMPILE_SECONDS, is_cold
 
     if is_cold("closed-loop"):
         logging.getLogger("mtbsim").warning(

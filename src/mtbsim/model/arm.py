@@ -3,9 +3,11 @@
 from typing import NamedTuple
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from mtbsim.control.commands import COMMAND_LEVELS, CTRL_PAPER
 from mtbsim.control.pwm import PWM_CONTINUOUS, PWM_LATCHED
+from mtbsim.control.reference import Reference as ReferenceProfile
 from mtbsim.control.reference import (
     ramp_reference,
     sine_reference,
@@ -17,9 +19,9 @@ from mtbsim.model.arm_params import (
     Arm,
     Control,
     RampReference,
-    Reference,
     SineReference,
     StepReference,
+    TableReference,
 )
 from mtbsim.physics.dh import (
     PRISMATIC,
@@ -85,8 +87,12 @@ class ArmConsts(NamedTuple):
     ctrl_kind: int
 
 
-def reference_of(ref: Reference):
-    """The compiled reference profile of a reference record (one class per kind)."""
+def reference_of(
+    ref: SineReference | StepReference | RampReference | TableReference,
+) -> ReferenceProfile:
+    """The compiled reference profile of a time reference record (one class per kind of
+    :data:`~mtbsim.model.arm_params.TIME_REFERENCES`; path and target references have
+    none: the guidance supplies their heading)."""
     if isinstance(ref, SineReference):
         return sine_reference(ref.amplitude, ref.frequency, ref.phase, ref.offset)
     if isinstance(ref, StepReference):
@@ -96,7 +102,7 @@ def reference_of(ref: Reference):
     return table_reference(np.array(ref.times), np.array(ref.angles))
 
 
-def make_arm_consts(arm: Arm, control: Control, origin) -> ArmConsts:
+def make_arm_consts(arm: Arm, control: Control, origin: ArrayLike) -> ArmConsts:
     """Pack the arm and control records; ``origin`` is the lab position of the DH base.
 
     The base is placed so that at ``q = 0`` the frame-2 origin is at ``origin`` and

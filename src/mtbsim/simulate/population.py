@@ -218,11 +218,12 @@ class PopulationStepper:
             self._pool = None
 
 
-def closed_loop_joints(scenario, P, N, y0, phase0: float):
+def closed_loop_joints(system, N, y0, phase0: float):
     """The closed loop of the tracked cell: its joint trajectory and metrics.
 
-    ``scenario`` is the population's, with ``initial`` set to the tracked cell's start
-    (the magnet starts above it) and ``P``, ``N`` that cell's constants and noise. The
+    ``system`` is the population's scenario compiled with ``initial`` set to the
+    tracked cell's start (the magnet starts above it) and that cell's swimmer constants
+    (:func:`mtbsim.simulate.system.compile_system`); ``N`` the cell's noise. The
     loop (``simulate.closed_loop.advance``, with its camera, estimator and guidance)
     runs on that cell alone; the joint values at every swimmer step then drive the
     magnet for all cells (:func:`advance_cell`), so the tracked cell's track is the
@@ -240,22 +241,22 @@ def closed_loop_joints(scenario, P, N, y0, phase0: float):
     """
     from mtbsim.simulate import closed_loop, closed_loop_sim
     from mtbsim.simulate.rig import rig_metrics
-    from mtbsim.simulate.runs import CLOSED_LOOP_SERIES, RIG_SERIES, make_buffers, step_counts
+    from mtbsim.simulate.series import CLOSED_LOOP_SERIES, RIG_SERIES, make_buffers
+    from mtbsim.simulate.system import magnet_specs, rig_state
 
-    sim = scenario.simulation
-    n_steps = step_counts(sim.duration, sim.dt, sim.output_interval)[0]
-    _, _, A, joints0, specs = closed_loop_sim.setup(scenario)
+    n_steps, P, A = system.n_steps, system.swimmer, system.arm
+    specs = magnet_specs(system)
     W = make_workspace(P)
     Ni, NWi = _cell_noise(N, P, N.seed)
-    S = closed_loop.init_state(y0, joints0)
-    m = round(sim.dt / scenario.control.sample_time)
-    R, RS = closed_loop_sim.setup_rig(scenario, P, W, A, joints0, y0)
+    S = closed_loop.init_state(y0, system.joints0)
+    R, RS = system.rig, rig_state(system)
     out = make_buffers(CLOSED_LOOP_SERIES + RIG_SERIES, n_steps + 1)
     n_cl = len(CLOSED_LOOP_SERIES)
-    rows, _ = closed_loop.advance(S, n_steps, 1, sim.dt, m, phase0, *specs, P, W, A, Ni, NWi,
-                                  R, RS, out[:n_cl], out[n_cl:])
+    rows, _ = closed_loop.advance(S, n_steps, 1, system.dt, system.control_substeps, phase0,
+                                  *specs, P, W, A, Ni, NWi, R, RS, out[:n_cl], out[n_cl:])
     joints = out[[s.name for s in CLOSED_LOOP_SERIES].index("joint_position")][:rows].copy()
-    metrics = {**closed_loop_sim.metrics(S.acc), **rig_metrics(scenario, R, RS)}
+    metrics = {**closed_loop_sim.metrics(S.acc),
+               **rig_metrics(R, RS, system.thermal, system.seed, system.estimator)}
     return (*specs, A, joints), metrics, rows - 1
 
 
@@ -297,7 +298,7 @@ def in_view_centroid(y, fov, previous):
     return np.array([x[inside].mean(), yy[inside].mean(), yaw]), count
 
 
-def centroid_loop(scenario, P, N, stepper: PopulationStepper):
+def centroid_loop(system, stepper: PopulationStepper):
     """The closed loop on the centroid of the cells in view (``control.track =
     "centroid"``), stepped together with the population.
 
@@ -309,7 +310,9 @@ def centroid_loop(scenario, P, N, stepper: PopulationStepper):
     population and does not end the run by leaving the field of view. After each frame
     the cells advance over it under the magnet's recorded joints.
 
-    ``scenario`` has ``initial`` at the start centroid; ``P``, ``N`` are its cell's.
+    ``system`` is the population's scenario compiled with ``initial`` at the start
+    centroid and the population's swimmer constants
+    (:func:`mtbsim.simulate.system.compile_system`).
 
     Returns
     -------
@@ -319,23 +322,21 @@ def centroid_loop(scenario, P, N, stepper: PopulationStepper):
         ``time`` (frames + 1,) s, ``point`` (frames + 1, 3) the tracked point the
         controllers read, ``in_view`` (frames + 1,) the number of cells in view.
     """
-    from mtbsim.simulate import closed_loop, closed_loop_sim
-    from mtbsim.simulate.runs import CLOSED_LOOP_SERIES, RIG_SERIES, make_buffers, step_counts
+    from mtbsim.simulate import closed_loop
+    from mtbsim.simulate.series import CLOSED_LOOP_SERIES, RIG_SERIES, make_buffers
+    from mtbsim.simulate.system import magnet_specs, rig_state
 
-    sim, sen = scenario.simulation, scenario.sensing
-    n_steps = step_counts(sim.duration, sim.dt, sim.output_interval)[0]
-    frame = max(1, round(1.0 / (sen.frame_rate * sim.dt)))
-    _, _, A, joints0, specs = closed_loop_sim.setup(scenario)
-    init = scenario.initial
+    n_steps, dt, P, N, A = system.n_steps, system.dt, system.swimmer, system.noise, system.arm
+    frame = max(1, round(system.rig.C.frame_period / dt))
+    specs = magnet_specs(system)
     y0 = stepper.y[0].copy()
-    y0[0], y0[1] = init.position[0], init.position[1]
+    y0[0], y0[1] = system.y0[0], system.y0[1]
     W = make_workspace(P)
     Ni, NWi = _cell_noise(N, P, N.seed)
-    S = closed_loop.init_state(y0, joints0)
-    m = round(sim.dt / scenario.control.sample_time)
-    R, RS = closed_loop_sim.setup_rig(scenario, P, W, A, joints0, y0)
-    R = R._replace(fov_on=False, external=True)
-    fov = sen.field_of_view
+    S = closed_loop.init_state(y0, system.joints0)
+    m = system.control_substeps
+    R, RS = system.rig._replace(fov_on=False, external=True), rig_state(system)
+    fov = system.rig.fov if system.rig.fov_on else None
     point, count = in_view_centroid(stepper.y, fov, np.array(RS.pose))
     RS.pose[:] = point
     times, points, counts = [0.0], [point], [count]
@@ -346,14 +347,14 @@ def centroid_loop(scenario, P, N, stepper: PopulationStepper):
     while done < n_steps:
         target = min(n_steps, done + frame)
         out = make_buffers(CLOSED_LOOP_SERIES + RIG_SERIES, target - done + 1)
-        rows, _ = closed_loop.advance(S, target, 1, sim.dt, m, init.tail_phase, *specs, P, W,
+        rows, _ = closed_loop.advance(S, target, 1, dt, m, system.tail_phase0, *specs, P, W,
                                       A, Ni, NWi, R, RS, out[:n_cl], out[n_cl:])
         q = out[names.index("joint_position")][:rows]
         joints[target + 1 - rows:target + 1] = q
         stepper.advance(done, target - done, joints[done:target + 1])
         point, count = in_view_centroid(stepper.y, fov, RS.pose)
         RS.pose[:] = point
-        times.append(target * sim.dt)
+        times.append(target * dt)
         points.append(point)
         counts.append(count)
         done = target

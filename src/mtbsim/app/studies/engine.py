@@ -26,9 +26,10 @@ from pathlib import Path
 import pandas as pd
 from distributed import WorkerPlugin
 
-from mtbsim.app.api import _first_steps, _metrics_only, simulate
-from mtbsim.app.config import ConfigError, scenario_to_toml
-from mtbsim.app.kernels import ensure_compiled
+from mtbsim.app.config.loading import ConfigError, scenario_to_toml
+from mtbsim.app.run.api import simulate
+from mtbsim.app.run.kernels import ensure_compiled
+from mtbsim.app.run.metrics import _first_steps, _metrics_only
 from mtbsim.app.studies import designs
 from mtbsim.app.studies.spec import Study, load_study, parse_study
 from mtbsim.app.studies.store import (
@@ -39,7 +40,7 @@ from mtbsim.app.studies.store import (
     claim,
     metric_unit,
 )
-from mtbsim.app.study import flatten
+from mtbsim.app.studies.sweep import flatten
 from mtbsim.model.scenario import Scenario
 from mtbsim.simulate.runs import SimulationError
 
@@ -234,8 +235,8 @@ def _save_run(scenario, folder: Path) -> dict:
         result = simulate(scenario)
         result.save(folder, figures=False)
         return result.metrics
-    from mtbsim.app.population import simulate_population
-    from mtbsim.app.population_io import write_population
+    from mtbsim.app.results.population_io import write_population
+    from mtbsim.app.run.population import simulate_population
 
     result = simulate_population(scenario, threads=1)
     folder.mkdir(parents=True, exist_ok=True)

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mtbsim.app.saved import atomic, load_result, output_path
+from mtbsim.app.results.saved import atomic, load_result, output_path
 
 FORMATS = {"csv": ".csv", "mat": ".mat", "parquet": ".parquet"}
 
@@ -104,11 +104,15 @@ def export(directory, fmt: str, out=None, force: bool = False) -> Path:
     """Write the series of the result folder ``directory`` as ``fmt`` (csv, mat,
     parquet) to ``out`` (default: ``directory/result.<suffix>``); returns the path.
     A population folder gives its tracks
-    (:func:`mtbsim.app.population_io.export_population`).
+    (:func:`mtbsim.app.results.population_io.export_population`).
 
     An existing file is kept unless ``force``; the file appears whole or not at all.
     """
-    from mtbsim.app.population_io import export_population, is_population, load_population
+    from mtbsim.app.results.population_io import (
+        export_population,
+        is_population,
+        load_population,
+    )
 
     suffix = FORMATS[fmt]
     if is_population(directory):  # the tracks table; .mat with a cell dimension

@@ -12,10 +12,6 @@ import html
 import tempfile
 from pathlib import Path
 
-import numpy as np
-
-from mtbsim.app.saved import atomic, load_result, output_path
-
 FIGURES = ("tracking_xy", "heading", "errors", "rig_topview", "rig_errors", "trajectory",
            "yaw", "speed", "wall_gap")
 """Figures in the order the report shows them (those a run has)."""
@@ -64,20 +60,6 @@ def _flatten(metrics: dict, prefix: str = "") -> list[tuple[str, object]]:
         else:
             out.append((name, value))
     return out
-
-
-def metric_label(key: str) -> str:
-    """A metric's key in words with its unit: ``position_error_max_m.x`` ->
-    ``position error max, x (m)`` (the unit from the key, as the study tables read
-    it)."""
-    from mtbsim.app.studies.store import metric_unit
-
-    base, _, part = key.partition(".")
-    unit = metric_unit(key)
-    suffix = {"m s-1": "_m_s", "rad s-1": "_rad_s", "1": ""}.get(unit, f"_{unit}")
-    words = base.removesuffix(suffix).replace("_", " ") if suffix else base.replace("_", " ")
-    words += f", {part}" if part else ""
-    return words if unit == "1" else f"{words} ({unit})"
 
 
 def _summary(scenario) -> list[tuple[str, object]]:
@@ -145,7 +127,7 @@ def _figures(result, directory: Path) -> list[tuple[str, bytes]]:
     found = [(n, directory / f"{n}.png") for n in FIGURES if (directory / f"{n}.png").is_file()]
     if found:
         return [(n, p.read_bytes()) for n, p in found]
-    from mtbsim.app.plots import save_figures
+    from mtbsim.app.figures.plots import save_figures
 
     with tempfile.TemporaryDirectory() as tmp:
         save_figures(result.series(), Path(tmp), scenario=result.scenario)
@@ -155,6 +137,8 @@ def _figures(result, directory: Path) -> list[tuple[str, bytes]]:
 
 def render_html(result, directory: Path) -> str:
     """The report of ``result`` (saved in ``directory``) as one HTML document."""
+    from mtbsim.app.figures.axes import metric_label
+
     sc = result.scenario
     attrs = dict(result.dataset.attrs)
     metrics = dict(result.metrics)
@@ -195,11 +179,16 @@ def render_html(result, directory: Path) -> str:
             f"<body>\n{body}\n</body></html>\n")
 
 
-def render_population_html(r, directory: Path) -> str:
-    """The report of a population run: the scenario and population summary, the
-    population metrics, the microscope's view of every track and the metrics over
-    time, the per-cell table's summary and the provenance."""
-    from mtbsim.app.population_io import population_figures
+def render_population_html(r, directory: Path, figures: list[tuple[str, bytes]]) -> str:
+    """The report of a population run ``r`` (a
+    :class:`~mtbsim.app.results.population_io.PopulationResult`, saved in
+    ``directory``): the scenario and population summary, the population metrics, the
+    per-cell table's summary, ``figures`` (name and PNG data: the microscope's view of
+    every track and the metrics over time) and the provenance."""
+    import numpy as np
+
+    from mtbsim.app.config.loading import scenario_to_toml
+    from mtbsim.app.figures.axes import metric_label
 
     sc, pop = r.scenario, r.scenario.population
     track = sc.control.track if sc.mode == "closed-loop" else "—"
@@ -217,13 +206,10 @@ def render_population_html(r, directory: Path) -> str:
     parts = [f"<h1>{_e(sc.name)}</h1>",
              f"<p class='lead'>{_e(' '.join(sc.description.split()))}</p>",
              f"<div class='tables'>{''.join(tables)}</div>", "<h2>Figures</h2>"]
-    with tempfile.TemporaryDirectory() as tmp:
-        for path in population_figures(r, Path(tmp)):
-            data = base64.b64encode(path.read_bytes()).decode("ascii")
-            parts.append(f"<figure><img alt='{path.stem}' src='data:image/png;base64,"
-                         f"{data}'><figcaption>{_e(path.name)}</figcaption></figure>")
-    from mtbsim.app.config import scenario_to_toml
-
+    for name, png in figures:
+        data = base64.b64encode(png).decode("ascii")
+        parts.append(f"<figure><img alt='{name}' src='data:image/png;base64,{data}'>"
+                     f"<figcaption>{_e(name)}.png</figcaption></figure>")
     parts += ["<h2>Provenance</h2>",
               _rows([(k, v) for k, v in r.provenance.items()]
                     + [("result folder", directory)]),
@@ -233,23 +219,3 @@ def render_population_html(r, directory: Path) -> str:
     return (f"<!DOCTYPE html>\n<html lang='en'><head><meta charset='utf-8'>"
             f"<title>mtbsim report: {_e(sc.name)}</title><style>{_STYLE}</style></head>"
             f"<body>\n{body}\n</body></html>\n")
-
-
-def write_report(directory, out=None, force: bool = False) -> Path:
-    """Write the HTML report of the result folder ``directory`` to ``out`` (default:
-    ``directory/report.html``); an existing file is kept unless ``force``. A
-    population folder gives :func:`render_population_html`."""
-    from mtbsim.app.population_io import is_population, load_population
-
-    directory = Path(directory)
-    if is_population(directory):
-        population = load_population(directory)
-        path = output_path(out, directory / "report.html", (".html", ".htm"), force)
-        text = render_population_html(population, directory)
-    else:
-        result = load_result(directory)
-        path = output_path(out, directory / "report.html", (".html", ".htm"), force)
-        text = render_html(result, directory)
-    with atomic(path) as tmp:
-        tmp.write_text(text, encoding="utf-8")
-    return path

@@ -7,14 +7,44 @@ users expect, ``t`` in s and ``heading`` (the yaw of the body axis, rad, in
 first line (a ``#`` comment, which ``pandas.read_csv(..., comment="#")`` skips).
 ``cells.parquet`` / ``cells.csv``: the per-cell draws and metrics, one row per
 ``particle``. ``result.nc``: the tracks with a ``cell`` dimension (CF, SI).
+:class:`PopulationResult` is the run's record (``mtbsim.app.run.population`` fills
+it, :func:`load_population` reads it back from a folder).
 """
 
+from __future__ import annotations
+
 import json
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from mtbsim.app.population import PopulationResult
+from mtbsim.app.config.population import CellDraws
+from mtbsim.model.scenario import Scenario
+
+
+@dataclass
+class PopulationResult:
+    """Tracks, per-cell values, metrics and provenance of a population run.
+
+    ``time`` (rows,) s; ``position`` (cells, rows, 3) m; ``axis`` (cells, rows, 3) body
+    axis in the lab; ``yaw`` (cells, rows) rad, unwrapped; ``cells`` the draws;
+    ``metrics`` the population's scalar metrics (SI units in the key names) and
+    ``cell_metrics`` per-cell arrays; ``series`` population series over time.
+    """
+
+    scenario: Scenario
+    time: np.ndarray
+    position: np.ndarray
+    axis: np.ndarray
+    yaw: np.ndarray
+    cells: CellDraws
+    metrics: dict
+    cell_metrics: dict
+    series: dict
+    provenance: dict = field(default_factory=dict)
+    magnet: np.ndarray | None = None
+
 
 UM = 1e6
 
@@ -88,7 +118,7 @@ def write_netcdf(r: PopulationResult, path: Path, attrs: dict) -> None:
     dimension (SI units)."""
     import h5netcdf
 
-    from mtbsim.app.netcdf import TIME_ATTRS, global_attributes, netcdf_attribute
+    from mtbsim.app.results.netcdf import TIME_ATTRS, global_attributes, netcdf_attribute
 
     n, rows = r.yaw.shape
     with h5netcdf.File(path, "w") as f:
@@ -201,8 +231,8 @@ def metrics_figure(r: PopulationResult, path: Path, dpi: float = 110) -> Path:
 
 def write_population(r: PopulationResult, folder: Path, figures: bool = True) -> None:
     """Write every file of a population run into the existing ``folder``."""
-    from mtbsim.app.api import dataset_attributes
-    from mtbsim.app.config import scenario_to_toml
+    from mtbsim.app.config.loading import scenario_to_toml
+    from mtbsim.app.results.netcdf import dataset_attributes
 
     folder = Path(folder)
     attrs = {**dataset_attributes(r.scenario, r.provenance),
@@ -232,7 +262,7 @@ TAIL_S = 1.0
 class PopulationScene:
     """Frames of a saved population (``mtbsim animate``): every cell as a dot with a
     trail of its last :data:`TAIL_S`, the target disc and the time (the frame writer
-    is :func:`mtbsim.app.animate.write_frames`)."""
+    is :func:`mtbsim.app.figures.animate.write_frames`)."""
 
     def __init__(self, folder: Path):
         import h5netcdf
@@ -303,8 +333,7 @@ def load_population(directory) -> PopulationResult:
     import h5netcdf
     import pyarrow.parquet as pq
 
-    from mtbsim.app.config import ConfigError, load_scenario
-    from mtbsim.app.population import CellDraws
+    from mtbsim.app.config.loading import ConfigError, load_scenario
 
     directory = Path(directory)
     missing = [f for f in POPULATION_FILES if not (directory / f).is_file()]
@@ -364,7 +393,7 @@ def export_population(r: PopulationResult, fmt: str, path: Path) -> None:
         return
     import scipy.io
 
-    from mtbsim.app.config import scenario_to_toml
+    from mtbsim.app.config.loading import scenario_to_toml
 
     cells = cells_table(r)
     units = {"time": "s", "position": "m", "body_axis": "1", "yaw": "rad",

@@ -1,0 +1,63 @@
+"""The public plant: :class:`mtbsim.simulate.plant.Plant` from a preset, a file or a
+scenario, compiled here (:func:`mtbsim.simulate.system.compile_system`)."""
+
+from pathlib import Path
+
+from mtbsim.app.config.loading import load_scenario
+from mtbsim.model.scenario import Scenario
+from mtbsim.model.swimmer import cell_consts
+from mtbsim.simulate.plant import Plant as _Plant
+from mtbsim.simulate.system import compile_system
+
+
+class Plant(_Plant):
+    """The closed loop stepped by an external controller (``mtbsim.simulate.plant``).
+
+    Parameters
+    ----------
+    scenario : Scenario, str or Path
+        A closed-loop scenario, or a preset name or TOML file to load; its
+        ``control.kind`` is taken as "python".
+    record : bool
+        Keep each period's output rows (:meth:`chunk`).
+    size_factor : float
+        Every length of the scenario's cell times this (a population's cell,
+        :func:`~mtbsim.model.swimmer.cell_consts`); 1: the scenario's cell.
+    **overrides
+        Dotted scenario keys applied when ``scenario`` is a name or a path.
+
+    Attributes
+    ----------
+    scenario : Scenario
+        The plant's scenario; setting it compiles the new one (the next
+        :meth:`reset` starts from it).
+    """
+
+    def __init__(self, scenario: Scenario | str | Path, record: bool = False,
+                 size_factor: float = 1.0, **overrides):
+        if not isinstance(scenario, Scenario):
+            scenario = load_scenario(scenario, **overrides)
+        elif overrides:
+            raise TypeError("overrides apply to a preset name or a path, not a Scenario")
+        self.size_factor = float(size_factor)
+        self.scenario = scenario
+        super().__init__(self.system, record=record)
+
+    @property
+    def scenario(self) -> Scenario:
+        return self._scenario
+
+    @scenario.setter
+    def scenario(self, scenario: Scenario) -> None:
+        if scenario.mode != "closed-loop":
+            raise ValueError("mode: a plant needs a closed-loop scenario")
+        if scenario.control.kind != "python":
+            control = scenario.control.model_copy(update={"kind": "python"})
+            scenario = scenario.model_copy(update={"control": control})
+        self._scenario = scenario
+        system = compile_system(scenario)
+        if self.size_factor != 1.0:
+            P = system.swimmer
+            system = compile_system(scenario, swimmer=cell_consts(P, P.moment, P.tail_rate,
+                                                                  self.size_factor))
+        self.system = system
