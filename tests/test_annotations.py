@@ -22,6 +22,7 @@ TYPED = [
     "control",
     "model",
     "gym.py",
+    "gym_vector.py",
     "__init__.py",
     "_kernel_cache.py",
 ]

@@ -23,13 +23,16 @@ returns the reset observation, the final one in ``info["final_obs"]`` and
 
 import logging
 import os
+from collections.abc import Iterator
 from concurrent.futures import ThreadPoolExecutor
 from contextlib import contextmanager
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
+from numpy.typing import ArrayLike, NDArray
 
 import mtbsim.gym  # noqa: F401  (registers the single environments)
 
@@ -58,7 +61,8 @@ class PlantVectorEnv(VectorEnv):
     """
 
     def __init__(self, num_envs: int, env_id: str = "mtbsim/Steer-v0", threads: int = 0,
-                 autoreset_mode=AutoresetMode.NEXT_STEP, **kwargs):
+                 autoreset_mode: str | AutoresetMode = AutoresetMode.NEXT_STEP,
+                 **kwargs: Any):
         if int(num_envs) != num_envs or num_envs < 1:
             raise ValueError(f"num_envs {num_envs!r}: expected a whole number >= 1")
         if threads < 0:
@@ -95,7 +99,8 @@ class PlantVectorEnv(VectorEnv):
             return chunk(range(self.num_envs))
         return [r for part in self._pool.map(chunk, self._chunks) for r in part]
 
-    def reset(self, *, seed=None, options=None):
+    def reset(self, *, seed: int | list[int | None] | None = None,
+              options: dict | None = None) -> tuple[NDArray[np.float32], dict]:
         """Reset every environment (see the module docstring for ``seed``), or those of
         ``options["reset_mask"]`` (a bool array (N,)), whose rows alone change."""
         if seed is None:
@@ -134,7 +139,8 @@ class PlantVectorEnv(VectorEnv):
             obs, info = env.reset()
         return obs, reward, terminated, truncated, info, final
 
-    def step(self, actions):
+    def step(self, actions: ArrayLike) -> tuple[NDArray[np.float32], NDArray[np.float64],
+                                                NDArray[np.bool_], NDArray[np.bool_], dict]:
         """Advance every environment by one period (one action each, shape (N, 1))."""
         actions = np.asarray(actions, dtype=float).reshape(self.num_envs, -1)
         results = self._map(self._step_one, actions)
@@ -150,7 +156,7 @@ class PlantVectorEnv(VectorEnv):
         self._autoreset = terminated | truncated
         return obs.copy(), rewards, terminated, truncated, infos
 
-    def close_extras(self, **kwargs):
+    def close_extras(self, **kwargs: Any) -> None:
         """Stop the threads."""
         if self._pool is not None:
             self._pool.shutdown()
@@ -158,7 +164,7 @@ class PlantVectorEnv(VectorEnv):
 
 
 @contextmanager
-def _once(logger: logging.Logger):
+def _once(logger: logging.Logger) -> Iterator[None]:
     """Drop ``logger``'s warnings within the block (the other plants' construction
     repeats the first one's)."""
     def drop(record):
@@ -175,7 +181,8 @@ class SteerVectorEnv(PlantVectorEnv):
     """``num_envs`` :class:`~mtbsim.gym.SteerEnv` (``mtbsim/Steer-v0``) in one."""
 
     def __init__(self, num_envs: int, threads: int = 0,
-                 autoreset_mode=AutoresetMode.NEXT_STEP, **kwargs):
+                 autoreset_mode: str | AutoresetMode = AutoresetMode.NEXT_STEP,
+                 **kwargs: Any):
         super().__init__(num_envs, "mtbsim/Steer-v0", threads, autoreset_mode, **kwargs)
 
 
@@ -183,5 +190,6 @@ class PathFollowVectorEnv(PlantVectorEnv):
     """``num_envs`` :class:`~mtbsim.gym.PathFollowEnv` (``mtbsim/PathFollow-v0``)."""
 
     def __init__(self, num_envs: int, threads: int = 0,
-                 autoreset_mode=AutoresetMode.NEXT_STEP, **kwargs):
+                 autoreset_mode: str | AutoresetMode = AutoresetMode.NEXT_STEP,
+                 **kwargs: Any):
         super().__init__(num_envs, "mtbsim/PathFollow-v0", threads, autoreset_mode, **kwargs)
