@@ -2,8 +2,8 @@
 
 The cells' values come from :func:`mtbsim.app.config.population.draw_cells`;
 ``simulate_population`` runs them (``mtbsim.simulate.population``) and returns a
-:class:`PopulationResult`, whose files are written by
-:mod:`mtbsim.app.results.population_io`.
+:class:`~mtbsim.app.results.population_io.PopulationResult`, the record that
+:mod:`mtbsim.app.results.population_io` writes and reads back.
 """
 
 import time
