@@ -24,6 +24,7 @@ TYPED = [
     "simulate",
     "app",
     "gym.py",
+    "gym_vector.py",
     "__init__.py",
     "_kernel_cache.py",
 ]

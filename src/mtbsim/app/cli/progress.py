@@ -1,4 +1,4 @@
-"""Feedback on long work: progress bars on stderr (the compilation's: ``app.kernels``),
+"""Feedback on long work: progress bars on stderr (the compilation's: ``app.run.kernels``),
 and the command line's handler for the library's log messages.
 
 A bar (tqdm) appears only for work that lasts longer than :data:`DELAY` and only when

@@ -177,3 +177,45 @@ def render_html(result, directory: Path) -> str:
     return (f"<!DOCTYPE html>\n<html lang='en'><head><meta charset='utf-8'>"
             f"<title>mtbsim report: {_e(sc.name)}</title><style>{_STYLE}</style></head>"
             f"<body>\n{body}\n</body></html>\n")
+
+
+def render_population_html(r, directory: Path, figures: list[tuple[str, bytes]]) -> str:
+    """The report of a population run ``r`` (a
+    :class:`~mtbsim.app.results.population_io.PopulationResult`, saved in
+    ``directory``): the scenario and population summary, the population metrics, the
+    per-cell table's summary, ``figures`` (name and PNG data: the microscope's view of
+    every track and the metrics over time) and the provenance."""
+    import numpy as np
+
+    from mtbsim.app.config.loading import scenario_to_toml
+    from mtbsim.app.figures.axes import metric_label
+
+    sc, pop = r.scenario, r.scenario.population
+    track = sc.control.track if sc.mode == "closed-loop" else "—"
+    summary = [*_summary(sc), ("cells", pop.size), ("population seed", pop.seed),
+               ("varied per cell", ", ".join(pop.vary) or "—"),
+               ("controllers follow", f"cell {track}" if isinstance(track, int) else track)]
+    cells = [(f"{k}: median (min – max)",
+              f"{np.nanmedian(v):.4g} ({np.nanmin(v):.4g} – {np.nanmax(v):.4g})")
+             for k, v in r.cell_metrics.items() if np.isfinite(v).any()]
+    tables = [f"<div><h2>Scenario</h2>{_rows(summary)}</div>",
+              f"<div><h2>Population metrics</h2>"
+              f"{_rows((metric_label(k), v) for k, v in _flatten(r.metrics))}</div>",
+              f"<div><h2>Per cell</h2>{_rows(cells)}<p>every cell: cells.parquet, "
+              "cells.csv</p></div>"]
+    parts = [f"<h1>{_e(sc.name)}</h1>",
+             f"<p class='lead'>{_e(' '.join(sc.description.split()))}</p>",
+             f"<div class='tables'>{''.join(tables)}</div>", "<h2>Figures</h2>"]
+    for name, png in figures:
+        data = base64.b64encode(png).decode("ascii")
+        parts.append(f"<figure><img alt='{name}' src='data:image/png;base64,{data}'>"
+                     f"<figcaption>{_e(name)}.png</figcaption></figure>")
+    parts += ["<h2>Provenance</h2>",
+              _rows([(k, v) for k, v in r.provenance.items()]
+                    + [("result folder", directory)]),
+              "<details><summary>resolved scenario (SI units)</summary>"
+              f"<pre>{_e(scenario_to_toml(sc))}</pre></details>"]
+    body = "\n".join(parts)
+    return (f"<!DOCTYPE html>\n<html lang='en'><head><meta charset='utf-8'>"
+            f"<title>mtbsim report: {_e(sc.name)}</title><style>{_STYLE}</style></head>"
+            f"<body>\n{body}\n</body></html>\n")

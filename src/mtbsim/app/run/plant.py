@@ -5,6 +5,7 @@ from pathlib import Path
 
 from mtbsim.app.config.loading import load_scenario
 from mtbsim.model.scenario import Scenario
+from mtbsim.model.swimmer import cell_consts
 from mtbsim.simulate.plant import Plant as _Plant
 from mtbsim.simulate.system import compile_system
 
@@ -19,6 +20,9 @@ class Plant(_Plant):
         ``control.kind`` is taken as "python".
     record : bool
         Keep each period's output rows (:meth:`chunk`).
+    size_factor : float
+        Every length of the scenario's cell times this (a population's cell,
+        :func:`~mtbsim.model.swimmer.cell_consts`); 1: the scenario's cell.
     **overrides
         Dotted scenario keys applied when ``scenario`` is a name or a path.
 
@@ -30,11 +34,12 @@ class Plant(_Plant):
     """
 
     def __init__(self, scenario: Scenario | str | Path, record: bool = False,
-                 **overrides: object):
+                 size_factor: float = 1.0, **overrides: object):
         if not isinstance(scenario, Scenario):
             scenario = load_scenario(scenario, **overrides)
         elif overrides:
             raise TypeError("overrides apply to a preset name or a path, not a Scenario")
+        self.size_factor = float(size_factor)
         self.scenario = scenario
         super().__init__(self.system, record=record)
 
@@ -50,4 +55,9 @@ class Plant(_Plant):
             control = scenario.control.model_copy(update={"kind": "python"})
             scenario = scenario.model_copy(update={"control": control})
         self._scenario = scenario
-        self.system = compile_system(scenario)
+        system = compile_system(scenario)
+        if self.size_factor != 1.0:
+            P = system.swimmer
+            system = compile_system(scenario, swimmer=cell_consts(P, P.moment, P.tail_rate,
+                                                                  self.size_factor))
+        self.system = system

@@ -2,42 +2,20 @@
 
 The cells' values come from :func:`mtbsim.app.config.population.draw_cells`;
 ``simulate_population`` runs them (``mtbsim.simulate.population``) and returns a
-:class:`PopulationResult`, whose files are written by
-:mod:`mtbsim.app.results.population_io`.
+:class:`~mtbsim.app.results.population_io.PopulationResult`, the record that
+:mod:`mtbsim.app.results.population_io` writes and reads back.
 """
 
 import time
-from dataclasses import dataclass, field
 
 import numpy as np
 
+from mtbsim.app.config.errors import ConfigError
 from mtbsim.app.config.population import CellDraws, draw_cells
+from mtbsim.app.results.population_io import PopulationResult
 from mtbsim.model.field_params import UniformField
 from mtbsim.model.scenario import Scenario
 from mtbsim.physics.brownian import BOLTZMANN
-
-
-@dataclass
-class PopulationResult:
-    """Tracks, per-cell values, metrics and provenance of a population run.
-
-    ``time`` (rows,) s; ``position`` (cells, rows, 3) m; ``axis`` (cells, rows, 3) body
-    axis in the lab; ``yaw`` (cells, rows) rad, unwrapped; ``cells`` the draws;
-    ``metrics`` the population's scalar metrics (SI units in the key names) and
-    ``cell_metrics`` per-cell arrays; ``series`` population series over time.
-    """
-
-    scenario: Scenario
-    time: np.ndarray
-    position: np.ndarray
-    axis: np.ndarray
-    yaw: np.ndarray
-    cells: CellDraws
-    metrics: dict
-    cell_metrics: dict
-    series: dict
-    provenance: dict = field(default_factory=dict)
-    magnet: np.ndarray | None = None
 
 
 def _setup(scenario: Scenario):
@@ -92,8 +70,14 @@ def simulate_population(scenario: Scenario, threads: int | None = None,
     sense = float(scenario.swimmer.rotation_sense)
     cells = Cells(y0=y0, phase0=phase0, moment=d.moment, tail_rate=sense * d.tail_rate,
                   size=d.size, seed=d.seed)
-    loop_metrics, magnet = {}, None
-    if scenario.mode == "closed-loop":
+    loop_metrics, magnet, tracked_point = {}, None, None
+    threads = scenario.population.threads if threads is None else threads
+    if scenario.mode == "closed-loop" and scenario.control.track == "centroid":
+        magnet, tracked_point, tracks = _centroid_run(scenario, cells, n_steps, every, P,
+                                                      N, threads)
+        if progress is not None:
+            progress(len(d.seed))
+    elif scenario.mode == "closed-loop":
         k = scenario.control.track
         Pk = cell_consts(P, d.moment[k], sense * d.tail_rate[k], d.size[k])
         tracked = scenario.model_copy(update={"initial": scenario.initial.model_copy(
@@ -106,8 +90,8 @@ def simulate_population(scenario: Scenario, threads: int | None = None,
     else:
         spec = make_field_spec(scenario.field)
         fld = (spec, spec, None, np.zeros((0, 3)))
-    threads = scenario.population.threads if threads is None else threads
-    tracks = run_population(cells, n_steps, every, sim.dt, P, N, fld, threads, progress)
+    if tracked_point is None:
+        tracks = run_population(cells, n_steps, every, sim.dt, P, N, fld, threads, progress)
     t = np.arange(tracks.rows) * every * sim.dt
     if not np.isfinite(tracks.position).all():
         bad = int(np.flatnonzero(~np.isfinite(tracks.position).all(axis=(1, 2)))[0])
@@ -117,9 +101,64 @@ def simulate_population(scenario: Scenario, threads: int | None = None,
                               axis=tracks.axis, yaw=tracks.yaw, cells=d, metrics={},
                               cell_metrics={}, series={}, provenance=information,
                               magnet=None if magnet is None else magnet[::every])
-    population_metrics(result, P, loop_metrics)
+    population_metrics(result, P, loop_metrics, tracked_point)
     information["wall_time_s"] = time.perf_counter() - start
     return result
+
+
+def _centroid_run(scenario: Scenario, cells, n_steps: int, every: int, P, N, threads: int):
+    """The closed loop on the in-view centroid (``simulate.population.centroid_loop``):
+    the magnet's joints, the tracked point and the cells' tracks."""
+    from mtbsim.simulate.population import (
+        PopulationStepper,
+        centroid_loop,
+        in_view_centroid,
+    )
+    from mtbsim.simulate.system import compile_system, magnet_specs
+
+    sim = scenario.simulation
+    point, _ = in_view_centroid(cells.y0, scenario.sensing.field_of_view,
+                                np.array([0.0, 0.0, scenario.initial.yaw]))
+    start = scenario.model_copy(update={"initial": scenario.initial.model_copy(update={
+        "position": (float(point[0]), float(point[1]), float(cells.y0[0, 2])),
+        "yaw": float(point[2])})})
+    system = compile_system(start, swimmer=P)
+    stepper = PopulationStepper(cells, n_steps, every, sim.dt, P, N,
+                                (*magnet_specs(system), system.arm), threads)
+    try:
+        joints, tracked = centroid_loop(system, stepper)
+    finally:
+        stepper.close()
+    return joints, tracked, stepper.tracks()
+
+
+def tracked_cell(scenario: Scenario) -> tuple[Scenario, float]:
+    """The single-cell scenario of the population's tracked cell and its size factor.
+
+    Cell ``control.track`` with its drawn moment, tail rate and start pose (and no
+    ``[population]``); its size factor is returned apart (it scales every length of
+    the cell's constants, :func:`~mtbsim.model.swimmer.cell_consts`). What a
+    Gymnasium environment on a population observes: the cells do not interact, so the
+    tracked cell's plant is the same with or without the others.
+
+    Raises
+    ------
+    ConfigError
+        ``control.track = "centroid"`` (one cell is observed).
+    """
+    k = scenario.control.track
+    if k == "centroid":
+        raise ConfigError('control.track: "centroid" in a Gymnasium environment, which '
+                          "observes one cell: set a cell's index")
+    d = draw_cells(scenario)
+    swimmer = scenario.swimmer.model_copy(update={
+        "magnetic_moment": float(d.moment[k]), "tail_rate": float(d.tail_rate[k])})
+    initial = scenario.initial.model_copy(update={
+        "position": tuple(float(x) for x in d.position[k]), "yaw": float(d.yaw[k]),
+        "pitch": float(d.pitch[k]), "tail_phase": float(d.tail_phase[k])})
+    single = scenario.model_copy(update={"population": None, "swimmer": swimmer,
+                                         "initial": initial})
+    return single, float(d.size[k])
 
 
 def rotational_friction(P) -> float:
@@ -217,7 +256,8 @@ def _uturns(r: PopulationResult, P, kT: float) -> None:
     }
 
 
-def population_metrics(r: PopulationResult, P, loop_metrics: dict) -> None:
+def population_metrics(r: PopulationResult, P, loop_metrics: dict,
+                       tracked_point: dict | None = None) -> None:
     """Fill ``r.metrics``, ``r.cell_metrics`` and ``r.series``.
 
     Target: the closed loop's target reference when there is one, else the centroid
@@ -270,3 +310,13 @@ def population_metrics(r: PopulationResult, P, loop_metrics: dict) -> None:
     _uturns(r, P, kT)
     if loop_metrics:
         r.metrics["tracked_cell"] = {"index": int(sc.control.track), **loop_metrics}
+    if tracked_point is not None:
+        p, n = tracked_point["point"], tracked_point["in_view"]
+        r.metrics["tracked_centroid"] = {
+            "frames": int(len(n) - 1),
+            "frames_without_cells_in_view": int(np.count_nonzero(n[1:] == 0)),
+            "cells_in_view_final": int(n[-1]),
+            "distance_to_target_start_m": float(np.linalg.norm(p[0, :2] - target)),
+            "distance_to_target_final_m": float(np.linalg.norm(p[-1, :2] - target)),
+        }
+        r.series["tracked_point"] = tracked_point
