@@ -30,21 +30,7 @@ TYPED = [
 ]
 """Packages (directories) and modules below ``mtbsim`` whose public API is typed."""
 
-PENDING = {
-    # Being changed on other branches while app/ and simulate/ were annotated (issue
-    # 21): skipped until those merge, then annotated and removed from here, to empty.
-    "simulate/closed_loop.py",
-    "simulate/population.py",
-    "simulate/rig.py",
-    "simulate/plant.py",
-    "app/run/population.py",
-    "app/config/population.py",
-    "app/results/population_io.py",
-    "app/results/export.py",
-    "app/figures/report.py",
-    "app/figures/plots.py",
-    "app/studies/engine.py",
-}
+PENDING: set[str] = set()
 """Modules (paths below ``mtbsim``) of the typed packages not checked yet."""
 
 

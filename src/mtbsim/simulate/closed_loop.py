@@ -18,7 +18,9 @@ of the extrapolated truth; a path or target reference comes from the guidance; a
 thermal increment follows each RK4 step; leaving the field of view ends the run.
 """
 
-from typing import NamedTuple
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 from numba import njit
@@ -61,6 +63,15 @@ from mtbsim.simulate.swimmer_step import (
 )
 from mtbsim.simulate.thermal import thermal_kick
 
+if TYPE_CHECKING:
+    from numpy.typing import ArrayLike
+
+    from mtbsim.model.arm import ArmConsts
+    from mtbsim.model.field import FieldSpec
+    from mtbsim.model.swimmer import SwimmerConsts, Workspace
+    from mtbsim.simulate.rig import Rig, RigState
+    from mtbsim.simulate.thermal import NoiseConsts, NoiseWork
+
 N_METRICS = 38
 """Accumulators: [0:2] max |e_x|, |e_y|; [2:4] sum e_x^2, e_y^2; [4] max |e_theta|;
 [5] sum e_theta^2; [6] number of error samples; [7:10] peak |I|; [10:13] on-time;
@@ -91,7 +102,7 @@ def _magnet_pose_of(table, types, base, R_mount, q, T, centre, R_mag):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def drive_consts(A):
+def drive_consts(A: ArmConsts) -> tuple:
     """The arm-wide drive constants of :func:`_drive_joint`, a tuple of scalars (no array
     to reference-count per call): ``(tau_max, pwm_mode, f_pwm, v_supply, limits,
     side_rule, resistance, inductance)``."""
@@ -202,7 +213,7 @@ class LoopState(NamedTuple):
     resume: np.ndarray
 
 
-def init_state(y0, joints0) -> LoopState:
+def init_state(y0: ArrayLike, joints0: ArrayLike) -> LoopState:
     """Initial closed-loop state: swimmer ``y0`` (7,), joints ``joints0`` (3, 3)."""
     acc = np.zeros(N_METRICS)
     acc[35], acc[36] = np.inf, -np.inf
@@ -261,8 +272,10 @@ def _accumulate(acc, ex, ey, eth):
 
 
 @njit(cache=True, error_model="numpy", nogil=True)
-def advance(S, n_steps, every, H, m, phase0, spec, spec_end, P, W, A, N, NW, R, RS, out,
-            rig_out):
+def advance(S: LoopState, n_steps: int, every: int, H: float, m: int, phase0: float,
+            spec: FieldSpec, spec_end: FieldSpec, P: SwimmerConsts, W: Workspace,
+            A: ArmConsts, N: NoiseConsts, NW: NoiseWork, R: Rig, RS: RigState, out: tuple,
+            rig_out: tuple) -> tuple[int, bool]:
     """Advance the closed loop until ``n_steps`` swimmer steps or ``out`` is full.
 
     Parameters

@@ -18,6 +18,7 @@ command. ``info`` holds the true state. Everything is in SI.
 from typing import NamedTuple
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from mtbsim.control.commands import CTRL_DRIVE, CommandError, command_shape_error
 from mtbsim.control.reference import reference_eval
@@ -124,7 +125,7 @@ class Plant:
         """True when the scenario's duration is reached or the cell is lost."""
         return int(self.S.step[0]) >= self.n_steps or self.lost
 
-    def step(self, command) -> tuple[dict, dict]:
+    def step(self, command: ArrayLike) -> tuple[dict, dict]:
         """Apply ``command`` for one period and advance; returns ``(obs, info)``.
 
         Parameters

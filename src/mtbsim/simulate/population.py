@@ -15,9 +15,11 @@ State of one cell: ``y = [r, q]`` (7,) and its unwrapped yaw; outputs per row: h
 centre (m), body axis in the lab (unit vector) and unwrapped yaw (rad).
 """
 
+from __future__ import annotations
+
 import os
 from concurrent.futures import ThreadPoolExecutor
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 from numba import njit
@@ -32,6 +34,15 @@ from mtbsim.simulate.swimmer_step import (
     swimmer_rhs,
 )
 from mtbsim.simulate.thermal import NoiseConsts, NoiseWork, thermal_kick
+
+if TYPE_CHECKING:
+    from collections.abc import Callable
+
+    from mtbsim.model.arm import ArmConsts
+    from mtbsim.model.field import FieldSpec
+    from mtbsim.model.swimmer import SwimmerConsts, Workspace
+    from mtbsim.physics.typing import FloatArray
+    from mtbsim.simulate.system import System
 
 
 class Cells(NamedTuple):
@@ -70,8 +81,11 @@ def _record(row, y, yaw, pos, axis, yaws):
 
 
 @njit(cache=True, error_model="numpy", nogil=True)
-def advance_cell(y, yaw, first, n_steps, every, dt, phase0, spec, spec_end, A, joints, P, W,
-                 N, NW, pos, axis, yaws):
+def advance_cell(y: FloatArray, yaw: float, first: int, n_steps: int, every: int, dt: float,
+                 phase0: float, spec: FieldSpec, spec_end: FieldSpec, A: ArmConsts | None,
+                 joints: FloatArray, P: SwimmerConsts, W: Workspace, N: NoiseConsts,
+                 NW: NoiseWork, pos: FloatArray, axis: FloatArray,
+                 yaws: FloatArray) -> float:
     """Advance one cell from swimmer step ``first`` over ``n_steps`` RK4 steps of ``dt``
     (s) in place, storing the row of every step that is a multiple of ``every`` (row
     ``step // every``; the end step's included) into ``pos``, ``axis``, ``yaws``.
@@ -129,8 +143,9 @@ def _cell_noise(N: NoiseConsts, P, seed) -> tuple:
     return Ni, work
 
 
-def run_population(cells: Cells, n_steps: int, every: int, dt: float, P, N, field,
-                   threads: int = 0, progress=None) -> Tracks:
+def run_population(cells: Cells, n_steps: int, every: int, dt: float,
+                   P: SwimmerConsts, N: NoiseConsts, field: tuple, threads: int = 0,
+                   progress: Callable[[int], None] | None = None) -> Tracks:
     """Advance every cell of ``cells`` and return their :class:`Tracks`.
 
     Parameters
@@ -165,8 +180,8 @@ class PopulationStepper:
     tens of microseconds beside the steps), so the stepper holds ``y`` and the yaw
     only."""
 
-    def __init__(self, cells: Cells, n_steps: int, every: int, dt: float, P, N, source,
-                 threads: int = 0):
+    def __init__(self, cells: Cells, n_steps: int, every: int, dt: float,
+                 P: SwimmerConsts, N: NoiseConsts, source: tuple, threads: int = 0):
         n = cells.y0.shape[0]
         self.cells, self.every, self.dt, self.P, self.N = cells, every, dt, P, N
         self.spec, self.spec_end, self.A = source
@@ -179,7 +194,8 @@ class PopulationStepper:
         threads = min(threads or len(os.sched_getaffinity(0)), n)
         self._pool = ThreadPoolExecutor(threads) if threads > 1 else None
 
-    def advance(self, first: int, n_steps: int, joints, progress=None) -> None:
+    def advance(self, first: int, n_steps: int, joints: FloatArray | None,
+                progress: Callable[[int], None] | None = None) -> None:
         """Advance every cell from step ``first`` over ``n_steps`` steps (``joints``
         (n_steps + 1, 3) from step ``first`` with the arm, ignored without)."""
         c, P, N = self.cells, self.P, self.N
@@ -218,7 +234,8 @@ class PopulationStepper:
             self._pool = None
 
 
-def closed_loop_joints(system, N, y0, phase0: float):
+def closed_loop_joints(system: System, N: NoiseConsts, y0: FloatArray,
+                       phase0: float) -> tuple[tuple, dict, int]:
     """The closed loop of the tracked cell: its joint trajectory and metrics.
 
     ``system`` is the population's scenario compiled with ``initial`` set to the
@@ -260,7 +277,8 @@ def closed_loop_joints(system, N, y0, phase0: float):
     return (*specs, A, joints), metrics, rows - 1
 
 
-def in_view_centroid(y, fov, previous):
+def in_view_centroid(y: FloatArray, fov: FloatArray | None,
+                     previous: FloatArray) -> tuple[FloatArray, int]:
     """The tracked point of ``control.track = "centroid"``: the mean head centre and
     the mean heading of the cells inside the field of view.
 
@@ -298,7 +316,7 @@ def in_view_centroid(y, fov, previous):
     return np.array([x[inside].mean(), yy[inside].mean(), yaw]), count
 
 
-def centroid_loop(system, stepper: PopulationStepper):
+def centroid_loop(system: System, stepper: PopulationStepper) -> tuple[FloatArray, dict]:
     """The closed loop on the centroid of the cells in view (``control.track =
     "centroid"``), stepped together with the population.
 

@@ -7,7 +7,9 @@ controllers read (sampled at the swimmer step), ``rig_heading`` the guidance hea
 ``rig_monitor`` the field of view and the metrics against the truth.
 """
 
-from typing import NamedTuple
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 from numba import njit
@@ -48,6 +50,14 @@ or target, m; [13] frames delivered; [14] swimmer steps on the path (until compl
 The cross-track error and the progress are measured against the truth until the path
 is complete."""
 
+if TYPE_CHECKING:
+    from mtbsim.model.arm import ArmConsts
+    from mtbsim.model.field import FieldSpec
+    from mtbsim.model.rig_params import Sensing
+    from mtbsim.model.scenario import Initial
+    from mtbsim.model.swimmer import SwimmerConsts, Workspace
+    from mtbsim.physics.typing import FloatArray
+
 
 class Rig(NamedTuple):
     """Constants of the rig for the compiled loop."""
@@ -82,7 +92,8 @@ class RigState(NamedTuple):
     tmp: np.ndarray
 
 
-def alignment_rate(initial, P, W, A, spec, y0, phase0) -> float:
+def alignment_rate(initial: Initial, P: SwimmerConsts, W: Workspace, A: ArmConsts,
+                   spec: FieldSpec, y0: FloatArray, phase0: float) -> float:
     """Rate 1/tau (1/s) at which the cell's yaw relaxes to the magnet's at the start.
 
     A central difference of the yaw rate in the cell's yaw (magnet fixed), evaluated
@@ -101,7 +112,8 @@ def alignment_rate(initial, P, W, A, spec, y0, phase0) -> float:
     return max(k, 0.0)
 
 
-def make_rig(sensing, reference, initial, seed: int, h: float, k_align: float):
+def make_rig(sensing: Sensing, reference: object, initial: Initial, seed: int, h: float,
+             k_align: float) -> tuple[Rig, RigState]:
     """Rig constants and initial state from the Sensing record, the heading reference
     and the Initial record; ``seed`` the camera's, ``h`` its sampling step (s; the
     closed loop uses the swimmer step), ``k_align`` the alignment rate (1/s)."""
@@ -138,7 +150,8 @@ def make_rig(sensing, reference, initial, seed: int, h: float, k_align: float):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def rig_pose(R, S, n, x, y, yaw, magnet_yaw):
+def rig_pose(R: Rig, S: RigState, n: int, x: float, y: float, yaw: float,
+             magnet_yaw: float) -> None:
     """The pose ``S.pose`` the controllers read from sample ``n`` on (the camera's
     step ``R.C.h``), given the true ``(x, y, yaw)`` there and the magnet's yaw; the
     camera and the estimator advance by one sample. With ``R.external`` the pose is
@@ -156,7 +169,7 @@ def rig_pose(R, S, n, x, y, yaw, magnet_yaw):
 
 
 @njit(cache=True, error_model="numpy")
-def rig_heading(R, S, x, y, yaw):
+def rig_heading(R: Rig, S: RigState, x: float, y: float, yaw: float) -> float:
     """Guidance heading reference (rad) from the pose the controllers read."""
     if R.guide == GUIDE_PATH:
         return los_heading(R.points, R.arc, x, y, yaw, R.look_ahead, R.arrival, S.guide,
@@ -165,7 +178,7 @@ def rig_heading(R, S, x, y, yaw):
 
 
 @njit(cache=True, error_model="numpy")
-def rig_monitor(R, S, t, x, y, yaw):
+def rig_monitor(R: Rig, S: RigState, t: float, x: float, y: float, yaw: float) -> bool:
     """Field of view and metrics against the truth at a swimmer step; returns False
     when the cell has left the field of view (the run ends, status "lost")."""
     acc = S.acc
@@ -238,7 +251,7 @@ def rig_metrics(R: Rig, S: RigState, thermal: bool, seed: int, estimator: str) -
 
 
 @njit(cache=True, error_model="numpy")
-def rig_record(row, S, out):
+def rig_record(row: int, S: RigState, out: tuple[FloatArray, FloatArray]) -> None:
     """Store the pose the controllers read (the estimate) in the rig's output rows."""
     pos, yaw = out
     pos[row, 0] = S.pose[0]

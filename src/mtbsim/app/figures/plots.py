@@ -8,7 +8,10 @@ in degrees throughout; the top view keeps equal axes by widening the data limits
 by shrinking the axes.
 """
 
+from __future__ import annotations
+
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -18,6 +21,11 @@ JOINTS = ("d1", "d2", "theta3")
 FORMATS = ("png", "pdf", "svg")
 INSET_FONT = 7.5
 """Font size of inset tick labels, pt."""
+
+if TYPE_CHECKING:
+    from collections.abc import Mapping
+
+    from mtbsim.model.scenario import Scenario
 
 
 def _free_corner(ax, size=(0.36, 0.36)):
@@ -183,7 +191,7 @@ def _heading_figure(s, out: Path, name: str, fmt: str, dpi: float, inset,
                   "hspace": 0.38})
 
 
-def tracking_errors(s) -> dict[str, np.ndarray]:
+def tracking_errors(s: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
     """Heading error (rad) and x, y position errors (m) against time: reference minus
     swimmer yaw, swimmer minus magnet centre (as the run's metrics define them)."""
     return {"heading": s["heading_reference"] - s["swimmer_yaw"],
@@ -219,7 +227,8 @@ def _error_figure(s, out: Path, name: str, fmt: str, dpi: float) -> Path:
                   "hspace": 0.45})
 
 
-def save_figures(series, out: Path, scenario=None, fmt: str = "png", dpi: float = 100,
+def save_figures(series: Mapping[str, np.ndarray], out: Path, scenario: Scenario | None = None,
+                 fmt: str = "png", dpi: float = 100,
                  inset: tuple[float, float] | None = None) -> list[Path]:
     """Write the figures of a run into folder ``out``; returns their paths.
 

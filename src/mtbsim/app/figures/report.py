@@ -7,10 +7,13 @@ of the drives (closed loop), the figures and the provenance of the result (every
 attribute of ``result.nc`` and the resolved scenario).
 """
 
+from __future__ import annotations
+
 import base64
 import html
 import tempfile
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 FIGURES = ("tracking_xy", "heading", "errors", "rig_topview", "rig_errors", "trajectory",
            "yaw", "speed", "wall_gap")
@@ -31,6 +34,9 @@ pre { background: #f6f6f6; padding: 0.6em; font-size: 0.8em; overflow-x: auto; }
 .lead { color: #555; }
 .tables { display: flex; flex-wrap: wrap; gap: 0 2.5em; align-items: flex-start; }
 """
+
+if TYPE_CHECKING:
+    from mtbsim.app.figures.animate import SeriesRun
 
 
 def _e(text) -> str:
@@ -135,7 +141,7 @@ def _figures(result, directory: Path) -> list[tuple[str, bytes]]:
                 if (Path(tmp) / f"{n}.png").is_file()]
 
 
-def render_html(result, directory: Path) -> str:
+def render_html(result: SeriesRun, directory: Path) -> str:
     """The report of ``result`` (saved in ``directory``) as one HTML document."""
     from mtbsim.app.figures.axes import metric_label
 
@@ -179,7 +185,8 @@ def render_html(result, directory: Path) -> str:
             f"<body>\n{body}\n</body></html>\n")
 
 
-def render_population_html(r, directory: Path, figures: list[tuple[str, bytes]]) -> str:
+def render_population_html(r: object, directory: Path,
+                           figures: list[tuple[str, bytes]]) -> str:
     """The report of a population run ``r`` (a
     :class:`~mtbsim.app.results.population_io.PopulationResult`, saved in
     ``directory``): the scenario and population summary, the population metrics, the

@@ -14,13 +14,19 @@
   scenario TOML and the run's attributes in the schema metadata.
 """
 
+from __future__ import annotations
+
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from mtbsim.app.results.saved import atomic, load_result, output_path
 
 FORMATS = {"csv": ".csv", "mat": ".mat", "parquet": ".parquet"}
+
+if TYPE_CHECKING:
+    import xarray as xr
 
 
 class Column:
@@ -47,7 +53,7 @@ def _series(dataset) -> list[tuple[str, np.ndarray, str, str, list[str]]]:
     return out
 
 
-def columns(dataset) -> list[Column]:
+def columns(dataset: xr.Dataset) -> list[Column]:
     """One column per component of every series, with its own unit."""
     cols = []
     for name, values, units, _, labels in _series(dataset):
@@ -100,7 +106,8 @@ def _parquet(dataset, path: Path) -> None:
     pq.write_table(table, path)
 
 
-def export(directory, fmt: str, out=None, force: bool = False) -> Path:
+def export(directory: str | Path, fmt: str, out: str | Path | None = None,
+           force: bool = False) -> Path:
     """Write the series of the result folder ``directory`` as ``fmt`` (csv, mat,
     parquet) to ``out`` (default: ``directory/result.<suffix>``); returns the path.
     A population folder gives its tracks

@@ -312,7 +312,7 @@ class PopulationScene:
         return np.asarray(self.fig.canvas.buffer_rgba())[:, :, :3].copy()
 
 
-def is_population(directory) -> bool:
+def is_population(directory: str | Path) -> bool:
     """Whether ``directory`` holds a population run (its ``tracks.parquet``)."""
     return (Path(directory) / "tracks.parquet").is_file()
 
@@ -321,7 +321,7 @@ POPULATION_FILES = ("result.nc", "cells.parquet", "metrics.json", "scenario.toml
 """Files :func:`load_population` reads."""
 
 
-def load_population(directory) -> PopulationResult:
+def load_population(directory: str | Path) -> PopulationResult:
     """The :class:`PopulationResult` of a saved population folder (``result.nc`` with
     its ``cell`` dimension, ``cells.parquet``, ``metrics.json``, ``scenario.toml``).
 

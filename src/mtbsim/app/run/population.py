@@ -6,7 +6,10 @@ The cells' values come from :func:`mtbsim.app.config.population.draw_cells`;
 :mod:`mtbsim.app.results.population_io` writes and reads back.
 """
 
+from __future__ import annotations
+
 import time
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -16,6 +19,11 @@ from mtbsim.app.results.population_io import PopulationResult
 from mtbsim.model.field_params import UniformField
 from mtbsim.model.scenario import Scenario
 from mtbsim.physics.brownian import BOLTZMANN
+
+if TYPE_CHECKING:
+    from collections.abc import Callable
+
+    from mtbsim.model.swimmer import SwimmerConsts
 
 
 def _setup(scenario: Scenario):
@@ -34,7 +42,7 @@ def _initial_states(d: CellDraws) -> tuple[np.ndarray, np.ndarray]:
 
 
 def simulate_population(scenario: Scenario, threads: int | None = None,
-                        progress=None) -> PopulationResult:
+                        progress: Callable[[int], None] | None = None) -> PopulationResult:
     """Run the population of ``scenario`` (swimmer mode: the field for all; closed loop:
     the controllers follow cell ``control.track``).
 
@@ -161,7 +169,7 @@ def tracked_cell(scenario: Scenario) -> tuple[Scenario, float]:
     return single, float(d.size[k])
 
 
-def rotational_friction(P) -> float:
+def rotational_friction(P: SwimmerConsts) -> float:
     """Rotational resistance of the cell about an axis normal to its body axis, N m s:
     ``1 / M_rr`` of the force-free cell (``M = K^-1``) in free space, lying along x,
     turning about z (for a cell ``s`` times as large: times ``s^3``)."""
@@ -175,7 +183,7 @@ def rotational_friction(P) -> float:
     return float(1.0 / np.linalg.inv(K)[5, 5])
 
 
-def langevin(x):
+def langevin(x: float | np.ndarray) -> float | np.ndarray:
     """Langevin function ``coth x - 1/x`` (mean cosine of a dipole in a field,
     ``x = m B / k_B T``); series below 1e-4."""
     x = np.asarray(x, float)
@@ -184,7 +192,8 @@ def langevin(x):
     return np.where(small, x / 3.0, 1.0 / np.tanh(xs) - 1.0 / xs)
 
 
-def uturn_time(f_r, m, B, kT):
+def uturn_time(f_r: float | np.ndarray, m: float | np.ndarray, B: float,
+               kT: float) -> float | np.ndarray:
     """U-turn time ``tau = f_r / (m B) ln(2 m B / k_B T)``, s (Esquivel & Lins de
     Barros, J. Exp. Biol. 121:153, 1986; Bahaj & James, IEEE Trans. Magn. 1993)."""
     return f_r / (m * B) * np.log(2.0 * m * B / kT)
@@ -256,7 +265,7 @@ def _uturns(r: PopulationResult, P, kT: float) -> None:
     }
 
 
-def population_metrics(r: PopulationResult, P, loop_metrics: dict,
+def population_metrics(r: PopulationResult, P: SwimmerConsts, loop_metrics: dict,
                        tracked_point: dict | None = None) -> None:
     """Fill ``r.metrics``, ``r.cell_metrics`` and ``r.series``.
 

@@ -10,6 +10,8 @@ rescheduled by Dask's scheduler (``distributed.scheduler.allowed-failures``); th
 client writes each row once, when the task's result arrives.
 """
 
+from __future__ import annotations
+
 import contextlib
 import dataclasses
 import hashlib
@@ -19,9 +21,10 @@ import os
 import socket
 import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import pandas as pd
 from distributed import WorkerPlugin
@@ -46,6 +49,12 @@ from mtbsim.simulate.runs import SimulationError
 
 FLUSH_SECONDS = 2.0
 """Finished rows are written to a new part file at most this often (and at the end)."""
+
+if TYPE_CHECKING:
+    from distributed import Client, Worker
+
+Evaluate = Callable[[dict], dict]
+"""A study's stand-in for a simulation: ``evaluate(point) -> {metric: value}``."""
 
 
 @dataclass(frozen=True)
@@ -129,21 +138,21 @@ class KernelWarmup(WorkerPlugin):
 
     name = "mtbsim-kernels"
 
-    def __init__(self, scenarios):
+    def __init__(self, scenarios: Iterable[Scenario]):
         self.scenarios = tuple(_first_steps(s) for s in {s.mode: s for s in scenarios}.values())
         self.seconds = math.nan
 
-    def setup(self, worker=None):
+    def setup(self, worker: Worker | None = None) -> None:
         """Run each one-step scenario (called by Dask on every worker)."""
         start = time.perf_counter()
         ensure_compiled(self.scenarios, quiet=True)  # waits for another's compilation
         self.seconds = time.perf_counter() - start
 
-    def teardown(self, worker=None):
+    def teardown(self, worker: Worker | None = None) -> None:
         """Nothing to release."""
 
 
-def build_tables(client, scenarios, progress: bool = True) -> int:
+def build_tables(client: Client, scenarios: Iterable[Scenario], progress: bool = True) -> int:
     """Build the hydrodynamic tables of the study's new cell shapes before any run,
     their reference solves spread as Dask tasks over the workers (issue 16), and store
     them in the cache the workers read (a cluster on several machines needs a shared
@@ -172,7 +181,7 @@ def build_tables(client, scenarios, progress: bool = True) -> int:
     return len(missing)
 
 
-def warm_up(client, scenarios) -> None:
+def warm_up(client: Client, scenarios: Iterable[Scenario]) -> None:
     """Register :class:`KernelWarmup` for ``scenarios`` on every worker of ``client``.
 
     A worker that dies while the plugin is sent (a comm error such as "Stream is
@@ -197,7 +206,9 @@ def _select(flat: dict, metrics: tuple) -> dict:
                                                   for m in metrics)}
 
 
-def evaluate_batch(tasks, evaluate=None, metrics=(), series_dir=None) -> list[dict]:
+def evaluate_batch(tasks: list[Task], evaluate: Evaluate | None = None,
+                   metrics: tuple[str, ...] = (),
+                   series_dir: str | Path | None = None) -> list[dict]:
     """Run a batch of tasks on a worker; one row per task (failed runs included).
 
     A :class:`SimulationError` (or any other exception of one run) gives a row with
@@ -250,7 +261,8 @@ def default_workers() -> int:
 
 
 @contextlib.contextmanager
-def dask_client(scheduler: str | None = None, workers: int | None = None, client=None):
+def dask_client(scheduler: str | None = None, workers: int | None = None,
+                client: Client | None = None) -> Iterator[Client]:
     """A Dask client: the given one, one connected to ``scheduler``, or one on a new
     :class:`LocalCluster` of ``workers`` single-threaded processes (closed on exit)."""
     if client is not None:
@@ -324,7 +336,7 @@ def _workers_ignore_ctrl_c():
         signal.signal(signal.SIGINT, previous)
 
 
-def design_tasks(study: Study, evaluate) -> list[Task]:
+def design_tasks(study: Study, evaluate: Evaluate | None) -> list[Task]:
     """Every design point as a task; every scenario validated before any run."""
     tasks = []
     for i, point in enumerate(designs.points(study)):
@@ -370,9 +382,10 @@ def _progress(total: int, enabled: bool, desc: str):
                 file=sys.stderr, dynamic_ncols=True, smoothing=0.1)
 
 
-def execute(tasks: list[Task], store: RunStore, study: Study, *, evaluate=None,
-            scheduler=None, workers=None, client=None, progress=True,
-            series_dir=None) -> int:
+def execute(tasks: list[Task], store: RunStore, study: Study, *,
+            evaluate: Evaluate | None = None, scheduler: str | None = None,
+            workers: int | None = None, client: Client | None = None,
+            progress: bool = True, series_dir: str | Path | None = None) -> int:
     """Run the tasks that have no row yet on Dask, appending rows as they finish.
 
     Returns
@@ -446,8 +459,9 @@ def design_table(tasks: list[Task], store: RunStore) -> pd.DataFrame:
                        on="run_id", how="left")
 
 
-def run_study(study, out: str | Path | None = None, *, scheduler: str | None = None,
-              workers: int | None = None, client=None, evaluate: Callable | None = None,
+def run_study(study: Study | dict | str | Path, out: str | Path | None = None, *,
+              scheduler: str | None = None, workers: int | None = None,
+              client: Client | None = None, evaluate: Callable | None = None,
               progress: bool = True, analyse: bool = True,
               force: bool = False) -> StudyResult:
     """Run a study on Dask: every design point once, resuming what is finished.
