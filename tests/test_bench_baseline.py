@@ -1,21 +1,22 @@
 """`mtbsim bench` prints each figure beside this host's stored baseline (issue 17)."""
 
-import importlib.util
 import io
+import sys
 from contextlib import redirect_stdout
 
-from mtbsim.app.cli.main import BENCHMARKS
+from mtbsim.app.cli.main import BENCHMARKS, load_bench_table
 from mtbsim.app.cli.main import bench as run_bench
 
-
-def load_module(path):
-    spec = importlib.util.spec_from_file_location("bench_under_test", path)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+bench = load_bench_table(BENCHMARKS / "bench_table.py")
 
 
-bench = load_module(BENCHMARKS / "bench_table.py")
+def test_the_benchmark_module_is_importable_by_name_for_numba_s_cache():
+    """A second `mtbsim bench` failed with "No module named '<dynamic>'": numba rebuilds
+    a cached kernel's environment by importing its module by name, and the benchmark
+    module was loaded from its file without being registered."""
+    assert sys.modules["bench_table"] is bench
+    assert bench._loop_field.py_func.__module__ == "bench_table"
+    assert load_bench_table(BENCHMARKS / "bench_table.py") is bench
 
 
 def test_a_figure_is_printed_with_its_ratio_to_the_baseline_and_a_regression_marked(

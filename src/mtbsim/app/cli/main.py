@@ -21,6 +21,7 @@ import shutil
 import signal
 import sys
 from pathlib import Path
+from types import ModuleType
 
 from mtbsim import __version__
 from mtbsim.app.cli.progress import log_to_stderr
@@ -630,18 +631,30 @@ BENCHMARKS = Path(__file__).resolve().parents[4] / "benchmarks"
 def bench(argv: list[str], folder: Path = BENCHMARKS) -> int:
     """``mtbsim bench``: run ``benchmarks/bench_table.py`` of the source checkout; exit 2 with
     one line when mtbsim is installed without it (a wheel ships no benchmarks)."""
-    import importlib.util
-
     path = folder / "bench_table.py"
     if not path.is_file():
         print(f"mtbsim: error: the benchmarks live in benchmarks/ of the mtbsim source "
               f"repository (an installed wheel ships none): run `mtbsim bench` from a "
               f"checkout; {path} not found", file=sys.stderr)
         return 2
-    spec = importlib.util.spec_from_file_location("mtbsim_benchmarks_bench", path)
+    return load_bench_table(path).main(argv)
+
+
+def load_bench_table(path: Path) -> ModuleType:
+    """Import ``benchmarks/bench_table.py`` as the module ``bench_table``, registered in
+    ``sys.modules``: numba rebuilds a cached kernel's environment by importing its
+    module by name, so a kernel of an unregistered module compiles and caches once and
+    then fails to load from the cache ("No module named '<dynamic>'")."""
+    import importlib.util
+
+    name = path.stem
+    if name in sys.modules and getattr(sys.modules[name], "__file__", None) == str(path):
+        return sys.modules[name]
+    spec = importlib.util.spec_from_file_location(name, path)
     module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module
     spec.loader.exec_module(module)
-    return module.main(argv)
+    return module
 
 
 def _command(args, stop) -> int:
