@@ -246,15 +246,40 @@ def studies(rows: list, n_runs: int = 16, duration: float = 1.0) -> None:
                      per_core[cores] / (many / (share_many * cores)), "x"))
 
 
+def _high_water_mark(pid: int) -> float:
+    """The process's peak resident memory since its exec, MB (Linux ``VmHWM``; 0 where
+    /proc cannot be read)."""
+    try:
+        with open(f"/proc/{pid}/status") as f:
+            for line in f:
+                if line.startswith("VmHWM:"):
+                    return int(line.split()[1]) / 1024
+    except OSError:
+        pass
+    return 0.0
+
+
 def _run_measured(cmd) -> tuple[float, float]:
-    """Wall time (s) and peak resident memory (MB) of one child process."""
+    """Wall time (s) and peak resident memory (MB) of one child process.
+
+    The peak is the child's own ``VmHWM``, polled while it runs (the last reading
+    before it exits). ``ru_maxrss`` from ``wait4`` also counts the pages the child
+    shared with this process when it was forked, so it read the benchmark's own size
+    once that had grown (534 MB for a 215 MB run); it is used only where /proc is
+    missing."""
     t0 = time.perf_counter()
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    _, status, usage = os.wait4(proc.pid, 0)
+    peak = 0.0
+    while True:
+        peak = max(peak, _high_water_mark(proc.pid))
+        pid, status, usage = os.wait4(proc.pid, os.WNOHANG)
+        if pid:
+            break
+        time.sleep(0.02)
     proc.returncode = os.waitstatus_to_exitcode(status)
     if proc.returncode != 0:
         raise RuntimeError(f"{' '.join(cmd)} failed with status {proc.returncode}")
-    return time.perf_counter() - t0, usage.ru_maxrss / 1024
+    return time.perf_counter() - t0, peak or usage.ru_maxrss / 1024
 
 
 def long_run_memory(rows: list, duration: float = 60.0) -> None:

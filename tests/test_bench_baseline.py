@@ -56,3 +56,14 @@ def test_bench_without_the_benchmarks_folder_says_where_they_are(tmp_path, capsy
     assert run_bench(["--quick"], folder=tmp_path / "benchmarks") == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "benchmarks/" in err[0] and "checkout" in err[0], err
+
+
+def test_a_child_s_peak_memory_is_its_own_not_the_benchmark_s():
+    """The peak-RSS rows read 534 MB for a 215 MB run: ``ru_maxrss`` from ``wait4``
+    counts the pages a forked child shares with a large parent."""
+    import numpy as np
+
+    ballast = np.ones(40_000_000)  # 320 MB in this process
+    _, peak = bench._run_measured([sys.executable, "-c", "import time; time.sleep(0.3)"])
+    assert 1.0 < peak < 100.0, peak
+    del ballast
