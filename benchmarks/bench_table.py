@@ -25,6 +25,7 @@ from numba import njit
 from mtbsim import __version__
 from mtbsim.app.config.loading import load_scenario
 from mtbsim.app.run.api import simulate, simulate_many
+from mtbsim.app.run.provenance import cpu_model
 from mtbsim.model.field import field_at, make_field_spec
 from mtbsim.model.field_params import FixedMagnet
 from mtbsim.model.swimmer import make_consts, make_workspace, swimmer_velocity
@@ -405,7 +406,7 @@ def ratio_text(value: float, unit: str, base) -> str:
 def _print(rows: list, baseline: dict | None = None) -> None:
     load = os.getloadavg()[0]
     baseline = baseline or {}
-    print(f"mtbsim {__version__} | {platform.machine()} {_cpu()} | "
+    print(f"mtbsim {__version__} | {platform.machine()} {cpu_model()} | "
           f"{len(os.sched_getaffinity(0))} cores | Python {platform.python_version()} | "
           f"load {load:.2f}")
     if baseline:
@@ -414,12 +415,4 @@ def _print(rows: list, baseline: dict | None = None) -> None:
         print(f"{label:<66} {value:12.4g} {unit:<5}{ratio_text(value, unit, baseline.get(label))}")
 
 
-def _cpu() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor()
 

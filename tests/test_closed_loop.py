@@ -5,6 +5,7 @@ import pytest
 
 import mtbsim
 from mtbsim.app.config.loading import ConfigError
+from mtbsim.app.studies.sweep import flatten
 
 
 @pytest.fixture(scope="module")
@@ -110,16 +111,6 @@ def test_reference_table_profile_is_followed():
     assert np.mean(ds.swimmer_yaw.values[-100:]) == pytest.approx(0.1, abs=0.02)
 
 
-def _flat(metrics):
-    out = {}
-    for key, value in metrics.items():
-        if isinstance(value, dict):
-            out.update({f"{key}.{k}": v for k, v in value.items()})
-        else:
-            out[key] = value
-    return out
-
-
 @pytest.mark.parametrize(("factor", "tolerance"), [(2, 0.02), (4, 0.01)])
 def test_metrics_converge_under_step_refinement(factor, tolerance):
     """paper-i against runs with both the swimmer and the control steps divided by
@@ -133,8 +124,8 @@ def test_metrics_converge_under_step_refinement(factor, tolerance):
     """
     base = {"simulation.duration": 1.0}
     sc = mtbsim.load_scenario("paper-i", **base)
-    coarse = _flat(mtbsim.simulate(sc).metrics)
-    fine = _flat(mtbsim.simulate(mtbsim.load_scenario("paper-i", **base, **{
+    coarse = flatten(mtbsim.simulate(sc).metrics)
+    fine = flatten(mtbsim.simulate(mtbsim.load_scenario("paper-i", **base, **{
         "simulation.dt": sc.simulation.dt / factor,
         "control.sample_time": sc.control.sample_time / factor})).metrics)
     # the d1 drive's limit energies (it rests against its literal, lead-0 limit, and

@@ -13,7 +13,6 @@ the reference (it was written before the issue-18 refactoring, at commit f30fcce
 
 import hashlib
 import json
-import platform
 import sys
 from pathlib import Path
 
@@ -21,6 +20,7 @@ import numba
 import numpy as np
 
 import mtbsim
+from mtbsim.app.run.provenance import cpu_model
 
 DURATION = 0.2
 """Simulated time of each preset, s."""
@@ -29,17 +29,6 @@ CELLS = 4
 """Cells of a population preset."""
 
 OUT = Path(__file__).with_name("preset_digests.json")
-
-
-def cpu_model() -> str:
-    """The CPU model named by /proc/cpuinfo (else platform.processor())."""
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor()
 
 
 def short(name: str):

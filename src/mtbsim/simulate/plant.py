@@ -27,7 +27,7 @@ from mtbsim.physics.dh import ppr_ik_apply
 from mtbsim.simulate import closed_loop, closed_loop_sim
 from mtbsim.simulate.rig import rig_heading, rig_metrics
 from mtbsim.simulate.series import CLOSED_LOOP_SERIES, RIG_SERIES, make_buffers
-from mtbsim.simulate.system import System, magnet_specs, reseeded, rig_state
+from mtbsim.simulate.system import System, copy_state, magnet_specs, reseeded, rig_state
 from mtbsim.simulate.thermal import noise_work
 
 SERIES = CLOSED_LOOP_SERIES + RIG_SERIES
@@ -247,7 +247,7 @@ class Plant:
     # -- save and restore ---------------------------------------------------------
     def state(self) -> PlantState:
         """A copy of the whole plant state (for model-predictive control, tree search)."""
-        return PlantState(loop=_copy(self.S), rig=_copy(self.RS),
+        return PlantState(loop=copy_state(self.S), rig=copy_state(self.RS),
                           centre=self.spec.centre.copy(), R_mag=self.spec.R_mag.copy(),
                           clipped=self.clipped, periods=self.periods)
 
@@ -273,16 +273,6 @@ def _entry_point(dispatcher, args):
         return dispatcher
     signature = tuple(dispatcher.typeof_pyval(a) for a in args)
     return overloads[signature].entry_point
-
-
-def _copy(state):
-    """A deep copy of a state made of arrays and (named) tuples of them."""
-    if isinstance(state, np.ndarray):
-        return state.copy()
-    if isinstance(state, tuple):
-        items = [_copy(x) for x in state]
-        return type(state)(*items) if hasattr(state, "_fields") else tuple(items)
-    return state
 
 
 def _assign(target, saved) -> None:

@@ -113,6 +113,22 @@ class System:
     controller: str | None = None
 
 
+def swimmer_consts(scenario: Scenario) -> SwimmerConsts:
+    """The compiled constants of the scenario's cell, with its hydrodynamic table.
+
+    Raises
+    ------
+    SimulationError
+        When the table cannot be had (see
+        :func:`~mtbsim.simulate.hydro_cache.hydro_table_for`).
+    """
+    try:
+        table = hydro_table_for(scenario.hydro, scenario.swimmer)
+    except HydroTableError as exc:
+        raise SimulationError(str(exc)) from None
+    return make_consts(scenario.swimmer, scenario.fluid, scenario.wall, table)
+
+
 def compile_system(scenario: Scenario, *, seed: int | None = None,
                    swimmer: SwimmerConsts | None = None) -> System:
     """Pack ``scenario`` into a :class:`System`.
@@ -137,13 +153,7 @@ def compile_system(scenario: Scenario, *, seed: int | None = None,
     n_steps, every = step_counts(sim.duration, sim.dt, sim.output_interval)
     y0 = np.concatenate([np.array(init.position, float),
                          quaternion_from_ypr(init.yaw, init.pitch, init.roll)])
-    P = swimmer
-    if P is None:
-        try:
-            table = hydro_table_for(scenario.hydro, scenario.swimmer)
-        except HydroTableError as exc:
-            raise SimulationError(str(exc)) from None
-        P = make_consts(scenario.swimmer, scenario.fluid, scenario.wall, table)
+    P = swimmer_consts(scenario) if swimmer is None else swimmer
     system = System(
         name=scenario.name, mode=scenario.mode, dt=sim.dt, n_steps=n_steps, every=every, y0=y0,
         tail_phase0=init.tail_phase, seed=seed, swimmer=P,
@@ -200,14 +210,14 @@ def magnet_specs(system: System) -> tuple[FieldSpec, FieldSpec]:
 
 def rig_state(system: System) -> RigState:
     """A fresh copy of the rig's initial state (the loop advances it in place)."""
-    return _copy(system.rig_state)
+    return copy_state(system.rig_state)
 
 
-def _copy(state):
-    """A deep copy of arrays and (named) tuples of them."""
+def copy_state(state: object) -> object:
+    """A deep copy of a state made of arrays and (named) tuples of them."""
     if isinstance(state, np.ndarray):
         return state.copy()
     if isinstance(state, tuple):
-        items = [_copy(x) for x in state]
+        items = [copy_state(x) for x in state]
         return type(state)(*items) if hasattr(state, "_fields") else tuple(items)
     return state

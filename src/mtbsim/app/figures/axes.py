@@ -80,11 +80,11 @@ def metric_words(key: str) -> str:
     return words + (f", {part}" if part else "")
 
 
-def metric_label(key: str) -> str:
+def metric_label(key: str, unit: str | None = None) -> str:
     """A metric's key in words with its unit: ``position_error_max_m.x`` ->
     ``position error max, x (m)`` (the unit from the key, as the study tables read
-    it)."""
-    unit = metric_unit(key)
+    it, or ``unit`` where a figure shows another, :func:`display_unit`)."""
+    unit = metric_unit(key) if unit is None else unit
     return metric_words(key) if unit == "1" else f"{metric_words(key)} ({unit})"
 
 

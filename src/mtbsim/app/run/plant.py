@@ -7,7 +7,7 @@ from mtbsim.app.config.loading import load_scenario
 from mtbsim.model.scenario import Scenario
 from mtbsim.model.swimmer import cell_consts
 from mtbsim.simulate.plant import Plant as _Plant
-from mtbsim.simulate.system import compile_system
+from mtbsim.simulate.system import compile_system, swimmer_consts
 
 
 class Plant(_Plant):
@@ -55,9 +55,8 @@ class Plant(_Plant):
             control = scenario.control.model_copy(update={"kind": "python"})
             scenario = scenario.model_copy(update={"control": control})
         self._scenario = scenario
-        system = compile_system(scenario)
-        if self.size_factor != 1.0:
-            P = system.swimmer
-            system = compile_system(scenario, swimmer=cell_consts(P, P.moment, P.tail_rate,
-                                                                  self.size_factor))
-        self.system = system
+        swimmer = None
+        if self.size_factor != 1.0:  # a population's cell: every length scaled
+            P = swimmer_consts(scenario)
+            swimmer = cell_consts(P, P.moment, P.tail_rate, self.size_factor)
+        self.system = compile_system(scenario, swimmer=swimmer)

@@ -17,6 +17,18 @@ DEPENDENCIES = ("numpy", "numba", "llvmlite", "xarray", "h5netcdf", "h5py", "pyd
 """Packages whose versions the provenance records."""
 
 
+def cpu_model() -> str:
+    """The CPU's model name (``/proc/cpuinfo``; else ``platform.processor()``): what
+    speed figures and bit-for-bit comparisons of compiled code depend on."""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor()
+
+
 def _git_commit() -> str | None:
     """Commit of the source tree when mtbsim runs from a git checkout (``-dirty`` when
     tracked files differ from it); None otherwise."""

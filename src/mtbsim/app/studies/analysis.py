@@ -17,7 +17,7 @@ from matplotlib.ticker import MaxNLocator
 from SALib.analyze import morris as morris_analyze
 from SALib.analyze import sobol as sobol_analyze
 
-from mtbsim.app.figures.axes import display_unit, metric_words
+from mtbsim.app.figures.axes import display_unit, metric_label, metric_words
 from mtbsim.app.studies import designs
 from mtbsim.app.studies.spec import Study
 from mtbsim.app.studies.store import BOOK_COLUMNS, STATUS_OK, metric_unit
@@ -190,12 +190,12 @@ def ecdf_figure(study: Study, runs: pd.DataFrame, stats: dict, path: Path) -> Pa
         if "threshold" in entry:
             side, value = study.thresholds[metric]
             p = entry["threshold"]["probability"]
+            shown = "" if unit == "1" else f" {unit}"
             ax.axvline(value * factor, color="C3", ls="--",
-                       label=f"{side} {value * factor:.3g} {unit}: P = {p:.2f}".replace(
-                           " 1:", ":"))
+                       label=f"{side} {value * factor:.3g}{shown}: P = {p:.2f}")
             ax.legend(fontsize=8)
-        xlabel = metric_words(metric) + ("" if unit == "1" else f" ({unit})")
-        ax.set(title=metric_words(metric), xlabel=xlabel, ylabel="fraction of runs")
+        ax.set(title=metric_words(metric), xlabel=metric_label(metric, unit),
+               ylabel="fraction of runs")
         ax.xaxis.set_major_locator(MaxNLocator(4))
         ax.ticklabel_format(axis="x", style="sci", scilimits=(-3, 4))
     failed = int((~ok).sum())
