@@ -288,8 +288,10 @@ def wall_correction(table: FloatArray, log_gaps: FloatArray, pitches: FloatArray
 
     Parameters
     ----------
-    table : ndarray (n_gap, n_pitch, N_PSI, 4 N_ENTRIES)
-        :func:`hermite_table` of the Fourier coefficients in ``psi``.
+    table : ndarray (n_gap, n_pitch, n_c, 4 N_ENTRIES)
+        :func:`hermite_table` of the Fourier coefficients in ``psi``: ``n_c = N_PSI``,
+        or 1 for a table that does not depend on ``psi`` (the tail-phase average of
+        :mod:`mtbsim.physics.hydro.averaged`).
     log_gaps : ndarray (n_gap,)
         ``ln`` of the clearance nodes (units of ``b``).
     pitches : ndarray (n_pitch,)
@@ -316,15 +318,16 @@ def wall_correction(table: FloatArray, log_gaps: FloatArray, pitches: FloatArray
     i_p, s = _bracket(pitches, pitch)
     wg = scratch[1, 0:4]
     wp = scratch[1, 4:8]
-    basis = scratch[1, 8:8 + N_PSI]
+    n_c = table.shape[2]
+    basis = scratch[1, 8:8 + n_c]
     _hermite_weights(t, log_gaps[i_g + 1] - log_gaps[i_g], wg)
     _hermite_weights(s, pitches[i_p + 1] - pitches[i_p], wp)
     # [1, cos psi, sin psi, cos 2psi, sin 2psi, cos 3psi] by the angle-addition recurrence
     basis[0] = 1.0
     ck, sk = cos_psi, sin_psi
-    for c in range(1, N_PSI, 2):
+    for c in range(1, n_c, 2):
         basis[c] = ck
-        if c + 1 < N_PSI:
+        if c + 1 < n_c:
             basis[c + 1] = sk
         ck, sk = ck * cos_psi - sk * sin_psi, sk * cos_psi + ck * sin_psi
     out = scratch[0]
@@ -337,7 +340,7 @@ def wall_correction(table: FloatArray, log_gaps: FloatArray, pitches: FloatArray
             w1 = wg[2 + u] * wp[v]
             w2 = wg[u] * wp[2 + v]
             w3 = wg[2 + u] * wp[2 + v]
-            for c in range(N_PSI):
+            for c in range(n_c):
                 row = table[i_g + u, i_p + v, c]
                 bc = basis[c]
                 a0 = bc * w0
