@@ -25,7 +25,9 @@ import numpy as np
 from numba import njit
 
 from mtbsim.model.swimmer import cell_consts, make_workspace
+from mtbsim.model.swimmer_averaged import make_mean_work
 from mtbsim.physics.linalg import wrap_angle
+from mtbsim.simulate.averaged_step import averaged_kick, averaged_rk4
 from mtbsim.simulate.closed_loop import _magnet_pose
 from mtbsim.simulate.swimmer_step import (
     N_STATE,
@@ -41,6 +43,7 @@ if TYPE_CHECKING:
     from mtbsim.model.arm import ArmConsts
     from mtbsim.model.field import FieldSpec
     from mtbsim.model.swimmer import SwimmerConsts, Workspace
+    from mtbsim.model.swimmer_averaged import MeanHydro, MeanWork
     from mtbsim.physics.typing import FloatArray
     from mtbsim.simulate.system import System
 
@@ -135,6 +138,61 @@ def advance_cell(y: FloatArray, yaw: float, first: int, n_steps: int, every: int
     return yaw
 
 
+class Averaged(NamedTuple):
+    """The phase-averaged swimmer of a population (``population.model =
+    "phase-averaged"``): its table ``hydro`` (:func:`~mtbsim.model.swimmer_averaged.mean_hydro`)
+    and its step ``steps`` in swimmer steps (a divisor of the output decimation)."""
+
+    hydro: MeanHydro
+    steps: int
+
+
+@njit(cache=True, error_model="numpy", nogil=True)
+def advance_cell_averaged(y: FloatArray, yaw: float, first: int, n_steps: int, every: int,
+                          steps: int, dt: float, spec: FieldSpec, spec_mid: FieldSpec,
+                          spec_end: FieldSpec, A: ArmConsts | None, joints: FloatArray,
+                          P: SwimmerConsts, H: MeanHydro, W: MeanWork, N: NoiseConsts,
+                          pos: FloatArray, axis: FloatArray, yaws: FloatArray) -> float:
+    """:func:`advance_cell` for the phase-averaged swimmer
+    (:mod:`mtbsim.simulate.averaged_step`), with steps of ``steps`` swimmer steps.
+
+    The steps end on the multiples of ``steps`` (and at ``first + n_steps``), so a
+    row (a multiple of ``every``, which ``steps`` divides) always ends a step; a step
+    is shorter where the call starts or ends between them. The field sources are the
+    magnet's pose at each step's start, middle and end (``spec``, ``spec_mid``,
+    ``spec_end``, written here with the arm); the thermal increment is keyed by the
+    step's first swimmer step. No tail phase.
+    """
+    B, G, v = np.zeros(3), np.zeros((3, 3)), np.zeros(6)
+    k4, ytmp, yt = np.zeros((4, N_STATE)), np.zeros(N_STATE), np.zeros(N_STATE)
+    T, vec, q_mid = np.zeros((4, 4)), np.zeros((6, 6)), np.zeros(3)
+    step, end = first, first + n_steps
+    while True:
+        if step % every == 0:
+            _record(step // every, y, yaw, pos, axis, yaws)
+        if step == end:
+            break
+        s = min(steps - step % steps, end - step)
+        local = step - first
+        previous = body_yaw(y[3:7])
+        for i in range(N_STATE):
+            yt[i] = y[i]
+        if A is not None:
+            lo, hi = local + s // 2, local + (s + 1) // 2
+            for i in range(3):
+                q_mid[i] = 0.5 * (joints[lo, i] + joints[hi, i])
+            _magnet_pose(A, joints[local], T, spec.centre, spec.R_mag)
+            _magnet_pose(A, q_mid, T, spec_mid.centre, spec_mid.R_mag)
+            _magnet_pose(A, joints[local + s], T, spec_end.centre, spec_end.R_mag)
+        h = s * dt
+        averaged_rk4(step * dt, y, h, spec, spec_mid, spec_end, P, H, W, B, G, v, k4, ytmp)
+        if N.enabled:
+            averaged_kick(y, yt, h, step, P, H, N, W, vec)
+        yaw += wrap_angle(body_yaw(y[3:7]) - previous)
+        step += s
+    return yaw
+
+
 def _cell_noise(N: NoiseConsts, P, seed) -> tuple:
     """Noise constants and scratch of one cell (its seed, its length scale)."""
     Ni = N._replace(seed=np.uint64(seed), length=P.b)
@@ -145,7 +203,8 @@ def _cell_noise(N: NoiseConsts, P, seed) -> tuple:
 
 def run_population(cells: Cells, n_steps: int, every: int, dt: float,
                    P: SwimmerConsts, N: NoiseConsts, field: tuple, threads: int = 0,
-                   progress: Callable[[int], None] | None = None) -> Tracks:
+                   progress: Callable[[int], None] | None = None,
+                   averaged: Averaged | None = None, resolved: int = -1) -> Tracks:
     """Advance every cell of ``cells`` and return their :class:`Tracks`.
 
     Parameters
@@ -166,8 +225,15 @@ def run_population(cells: Cells, n_steps: int, every: int, dt: float,
         Threads (0: every core available); the result does not depend on it.
     progress : callable, optional
         Called with 1 after each finished cell.
+    averaged : Averaged, optional
+        The cells swim as the phase-averaged swimmer (:func:`advance_cell_averaged`);
+        None: resolved (:func:`advance_cell`).
+    resolved : int
+        A cell stepped by the resolved model even with ``averaged`` (the closed loop's
+        tracked cell, so that its track is the loop's own); -1: none.
     """
-    stepper = PopulationStepper(cells, n_steps, every, dt, P, N, field[:3], threads)
+    stepper = PopulationStepper(cells, n_steps, every, dt, P, N, field[:3], threads,
+                                averaged, resolved)
     stepper.advance(0, n_steps, field[3], progress)
     stepper.close()
     return stepper.tracks()
@@ -178,12 +244,14 @@ class PopulationStepper:
     every cell over the next steps (on threads), keeping their states between calls.
     Each call rebuilds a cell's constants, noise and scratch from its inputs (a few
     tens of microseconds beside the steps), so the stepper holds ``y`` and the yaw
-    only."""
+    only. ``averaged``, ``resolved``: the swimmer model (:func:`run_population`)."""
 
     def __init__(self, cells: Cells, n_steps: int, every: int, dt: float,
-                 P: SwimmerConsts, N: NoiseConsts, source: tuple, threads: int = 0):
+                 P: SwimmerConsts, N: NoiseConsts, source: tuple, threads: int = 0,
+                 averaged: Averaged | None = None, resolved: int = -1):
         n = cells.y0.shape[0]
         self.cells, self.every, self.dt, self.P, self.N = cells, every, dt, P, N
+        self.averaged, self.resolved = averaged, resolved
         self.spec, self.spec_end, self.A = source
         self.rows = n_steps // every + 1
         self.pos = np.zeros((n, self.rows, 3))
@@ -208,10 +276,17 @@ class PopulationStepper:
             s0 = spec._replace(centre=spec.centre.copy(), R_mag=spec.R_mag.copy())
             s1 = spec_end._replace(centre=spec_end.centre.copy(),
                                    R_mag=spec_end.R_mag.copy())
-            self.yaw[i] = advance_cell(self.y[i], self.yaw[i], first, n_steps, self.every,
-                                       self.dt, float(c.phase0[i]), s0, s1, self.A, joints,
-                                       Pi, make_workspace(Pi), Ni, NWi, self.pos[i],
-                                       self.axis[i], self.yaws[i])
+            if self.averaged is None or i == self.resolved:
+                self.yaw[i] = advance_cell(
+                    self.y[i], self.yaw[i], first, n_steps, self.every, self.dt,
+                    float(c.phase0[i]), s0, s1, self.A, joints, Pi, make_workspace(Pi), Ni,
+                    NWi, self.pos[i], self.axis[i], self.yaws[i])
+            else:
+                mid = spec._replace(centre=spec.centre.copy(), R_mag=spec.R_mag.copy())
+                self.yaw[i] = advance_cell_averaged(
+                    self.y[i], self.yaw[i], first, n_steps, self.every, self.averaged.steps,
+                    self.dt, s0, mid, s1, self.A, joints, Pi, self.averaged.hydro,
+                    make_mean_work(), Ni, self.pos[i], self.axis[i], self.yaws[i])
             if progress is not None:
                 progress(1)
 
