@@ -33,6 +33,26 @@ def _setup(scenario: Scenario):
     return system.swimmer, system.noise
 
 
+def _averaged(scenario: Scenario, P: SwimmerConsts, every: int):
+    """The phase-averaged swimmer of the population (``simulate.population.Averaged``),
+    or None (resolved). ``every``: the output decimation, in swimmer steps."""
+    pop = scenario.population
+    if pop.model != "phase-averaged":
+        return None
+    from mtbsim.model.swimmer_averaged import mean_hydro
+    from mtbsim.simulate.population import Averaged
+
+    try:
+        hydro = mean_hydro(P)
+    except ValueError:
+        raise ConfigError(f'population.model = "phase-averaged" needs hydro.model = '
+                          f'"calibrated" (now "{scenario.hydro.model}")') from None
+    steps = max(1, int(pop.averaged_dt / scenario.simulation.dt + 1e-9))
+    while every % steps:
+        steps -= 1
+    return Averaged(hydro, steps)
+
+
 def _initial_states(d: CellDraws) -> tuple[np.ndarray, np.ndarray]:
     from mtbsim.simulate.orientation import quaternion_from_ypr
 
@@ -74,6 +94,7 @@ def simulate_population(scenario: Scenario, threads: int | None = None,
     n_steps, every = step_counts(sim.duration, sim.dt, sim.output_interval)
     d = draw_cells(scenario)
     P, N = _setup(scenario)
+    averaged = _averaged(scenario, P, every)
     y0, phase0 = _initial_states(d)
     sense = float(scenario.swimmer.rotation_sense)
     cells = Cells(y0=y0, phase0=phase0, moment=d.moment, tail_rate=sense * d.tail_rate,
@@ -82,7 +103,7 @@ def simulate_population(scenario: Scenario, threads: int | None = None,
     threads = scenario.population.threads if threads is None else threads
     if scenario.mode == "closed-loop" and scenario.control.track == "centroid":
         magnet, tracked_point, tracks = _centroid_run(scenario, cells, n_steps, every, P,
-                                                      N, threads)
+                                                      N, threads, averaged)
         if progress is not None:
             progress(len(d.seed))
     elif scenario.mode == "closed-loop":
@@ -99,7 +120,9 @@ def simulate_population(scenario: Scenario, threads: int | None = None,
         spec = make_field_spec(scenario.field)
         fld = (spec, spec, None, np.zeros((0, 3)))
     if tracked_point is None:
-        tracks = run_population(cells, n_steps, every, sim.dt, P, N, fld, threads, progress)
+        tracked_cell = scenario.control.track if scenario.mode == "closed-loop" else -1
+        tracks = run_population(cells, n_steps, every, sim.dt, P, N, fld, threads, progress,
+                                averaged, tracked_cell)
     t = np.arange(tracks.rows) * every * sim.dt
     if not np.isfinite(tracks.position).all():
         bad = int(np.flatnonzero(~np.isfinite(tracks.position).all(axis=(1, 2)))[0])
@@ -114,7 +137,8 @@ def simulate_population(scenario: Scenario, threads: int | None = None,
     return result
 
 
-def _centroid_run(scenario: Scenario, cells, n_steps: int, every: int, P, N, threads: int):
+def _centroid_run(scenario: Scenario, cells, n_steps: int, every: int, P, N, threads: int,
+                  averaged):
     """The closed loop on the in-view centroid (``simulate.population.centroid_loop``):
     the magnet's joints, the tracked point and the cells' tracks."""
     from mtbsim.simulate.population import (
@@ -132,7 +156,7 @@ def _centroid_run(scenario: Scenario, cells, n_steps: int, every: int, P, N, thr
         "yaw": float(point[2])})})
     system = compile_system(start, swimmer=P)
     stepper = PopulationStepper(cells, n_steps, every, sim.dt, P, N,
-                                (*magnet_specs(system), system.arm), threads)
+                                (*magnet_specs(system), system.arm), threads, averaged)
     try:
         joints, tracked = centroid_loop(system, stepper)
     finally:
