@@ -9,10 +9,13 @@ Prints cell-seconds simulated per wall-clock second per core for
   core;
 
 and the wall time of a 1000-cell, 10 s population near the wall (``--cells``,
-``--duration``; extrapolated from the measured rate unless ``--full``). The load
-average is printed with the numbers: the machine may be shared.
+``--duration``; extrapolated from the measured rate unless ``--full``). ``--model``
+picks the population's swimmer (``population.model``: ``resolved``, the single
+cell's model, or ``phase-averaged``; ``--averaged-dt`` its step). The load average is
+printed with the numbers: the machine may be shared.
 
     python benchmarks/bench_population.py [--cells 1000] [--duration 10] [--full]
+        [--model phase-averaged] [--averaged-dt 1e-3]
 """
 
 import argparse
@@ -41,9 +44,9 @@ NEAR_WALL = {
 }
 
 
-def _population(cells: int, duration: float):
+def _population(cells: int, duration: float, model: dict):
     return load_scenario("msr1-wall", **{**NEAR_WALL, "simulation.duration": duration,
-                                         "population.size": cells})
+                                         "population.size": cells, **model})
 
 
 def single_rate(duration: float) -> float:
@@ -57,10 +60,10 @@ def single_rate(duration: float) -> float:
     return duration / (time.perf_counter() - start)
 
 
-def population_rate(cells: int, duration: float, threads: int) -> float:
+def population_rate(cells: int, duration: float, threads: int, model: dict) -> float:
     """Cell-seconds per wall second of a population run."""
-    simulate_population(_population(2, 0.02), threads=1)  # load the kernels
-    s = _population(cells, duration)
+    simulate_population(_population(2, 0.02, model), threads=1)  # load the kernels
+    s = _population(cells, duration, model)
     start = time.perf_counter()
     simulate_population(s, threads=threads)
     return cells * duration / (time.perf_counter() - start)
@@ -74,24 +77,30 @@ def main() -> None:
                    help="cells of the timed population (default 16)")
     p.add_argument("--sample-duration", type=float, default=1.0)
     p.add_argument("--full", action="store_true", help="run the whole large population")
+    p.add_argument("--model", choices=("resolved", "phase-averaged"), default="resolved",
+                   help="population.model (default resolved)")
+    p.add_argument("--averaged-dt", type=float, default=1e-3,
+                   help="population.averaged_dt, s (default 1e-3)")
     a = p.parse_args()
+    model = {"population.model": a.model, "population.averaged_dt": a.averaged_dt}
     cores = len(os.sched_getaffinity(0))
     print(f"load average before: {os.getloadavg()[0]:.2f} ({cores} cores)")
     single = single_rate(a.sample_duration)
-    one = population_rate(a.sample_cells, a.sample_duration, 1)
-    every = population_rate(a.sample_cells, a.sample_duration, cores)
+    one = population_rate(a.sample_cells, a.sample_duration, 1, model)
+    every = population_rate(a.sample_cells, a.sample_duration, cores, model)
     print("| measurement | cell-s per wall s | per core |")
     print("|---|---|---|")
     print(f"| single-cell run, msr1-wall + thermal noise, {a.sample_duration:g} s | "
           f"{single:.3g} | {single:.3g} |")
-    print(f"| population of {a.sample_cells}, 1 thread | {one:.3g} | {one:.3g} |")
-    print(f"| population of {a.sample_cells}, {cores} threads | {every:.3g} | "
+    what = a.model + (f", step {a.averaged_dt:g} s" if a.model != "resolved" else "")
+    print(f"| population of {a.sample_cells} ({what}), 1 thread | {one:.3g} | {one:.3g} |")
+    print(f"| population of {a.sample_cells} ({what}), {cores} threads | {every:.3g} | "
           f"{every / cores:.3g} |")
     print(f"| ratio per core, population ({cores} threads) / single run | "
           f"{every / cores / single:.3g}x | |")
     if a.full:
         start = time.perf_counter()
-        simulate_population(_population(a.cells, a.duration), threads=cores)
+        simulate_population(_population(a.cells, a.duration, model), threads=cores)
         wall = time.perf_counter() - start
         how = "measured"
     else:
