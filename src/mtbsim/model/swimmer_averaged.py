@@ -201,32 +201,26 @@ def averaged_velocity(r: FloatArray, q: FloatArray, B: FloatArray, G: FloatArray
         envelope_lowest_point(r, R, P, W.tip)
         d_head = penetration(W.low[2], 0.0, P.z_wall)
         d_tail = penetration(W.tip[2], 0.0, P.z_wall)
-    if d_head <= 0.0 and d_tail <= 0.0:
-        # in the pitched frame: v = T (<M> T^T F + <M p> Omega)
-        turn_pitched(W.Q, W.F, W.Fp, True)
-        for i in range(6):
-            acc = W.u[i]
-            for j in range(6):
-                acc += W.M[i, j] * W.Fp[j]
-            W.rhs[i] = acc
-        turn_pitched(W.Q, W.rhs, v, False)
-        return 0
-    # in contact: the springs' forces join F; their dampers c_k J_k^T J_k (J_k the
-    # point's normal-velocity row) by Woodbury's identity, an n x n solve (n <= 2)
-    c_imp = P.k_contact * h_implicit
-    c0 = c_imp if d_head > 0.0 else 0.0
-    c1 = c_imp if d_tail > 0.0 else 0.0
     if d_head > 0.0:
         add_normal_force(W.low, r, P.k_contact * d_head, W.F)
     if d_tail > 0.0:
         add_normal_force(W.tip, r, P.k_contact * d_tail, W.F)
+    # in the pitched frame: v = T (<M> T^T F + <M p> Omega), F with the springs' forces
     turn_pitched(W.Q, W.F, W.Fp, True)
     for i in range(6):
         acc = W.u[i]
         for j in range(6):
             acc += W.M[i, j] * W.Fp[j]
         W.rhs[i] = acc
+    if d_head <= 0.0 and d_tail <= 0.0:
+        turn_pitched(W.Q, W.rhs, v, False)
+        return 0
+    # in contact: the springs' dampers c_k J_k^T J_k (J_k the point's normal-velocity
+    # row) by Woodbury's identity, an n x n solve (n <= 2)
     turn_pitched(W.Q, W.rhs, W.v0, False)
+    c_imp = P.k_contact * h_implicit
+    c0 = c_imp if d_head > 0.0 else 0.0
+    c1 = c_imp if d_tail > 0.0 else 0.0
     _damped(r, W, c0, c1, v)
     if P.c_contact > 0.0:
         # the physical damper only where the penetration grows (eq. 7): one re-solve
