@@ -98,11 +98,9 @@ def test_the_energy_term_never_pays(monkeypatch):
     """A regenerating motor (negative energy) earns nothing: reward <= 0."""
     env = SteerEnv(overrides=SHORT)
     env.reset(seed=0)
-    obs = env.unwrapped._obs
-    aligned = {**obs, "heading_reference": obs["swimmer_yaw"],
-               "magnet_pose": np.array([*obs["swimmer_position"][:2], 0.0])}
-    assert env._cost(aligned, {"energy_J": -5.0}) == 0.0
-    assert env._cost(aligned, {"energy_J": 2.0}) == 2.0 * env.reward_weights.energy
+    aligned = (0.0, 0.0)  # no heading error, the magnet over the cell
+    assert env._cost(*aligned, energy=-5.0) == 0.0
+    assert env._cost(*aligned, energy=2.0) == 2.0 * env.reward_weights.energy
 
 
 def test_a_cold_kernel_cache_is_announced_through_logging(monkeypatch, caplog):

@@ -47,6 +47,7 @@ through :mod:`logging` (logger ``mtbsim``) says so.
 """
 
 import logging
+import math
 from pathlib import Path
 
 from mtbsim.app.config.extras import require
@@ -60,6 +61,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from mtbsim.app.config.loading import load_scenario
 from mtbsim.app.run.plant import Plant
+from mtbsim.control.commands import CommandError
 from mtbsim.control.guidance import G_CROSS
 
 __all__ = ["PathFollowEnv", "SteerEnv"]
@@ -117,23 +119,11 @@ class SteerEnv(gym.Env):
         high = np.array([np.pi, np.pi, np.pi, rate, current, np.pi], dtype=np.float32)
         self.observation_space = spaces.Box(-high, high, dtype=np.float32)
         self.observation_scale = np.array([0.1, np.pi, 0.5, 1.0, 10.0, np.pi])
-        self._obs = None
+        self._low, self._high = self.observation_space.low, self.observation_space.high
 
     def __reduce__(self):
         """Pickle as the arguments: unpickling builds a fresh environment."""
         return type(self), self._arguments
-
-    def _vector(self, obs: dict) -> np.ndarray:
-        yaw, ref = obs["swimmer_yaw"], obs["heading_reference"]
-        angles = np.array([ref - yaw, yaw, obs["magnet_pose"][2] - yaw, ref])
-        wrapped = (angles + np.pi) % (2.0 * np.pi) - np.pi
-        vec = np.array([wrapped[0], wrapped[1], wrapped[2], obs["joint_velocity"][2],
-                        obs["motor_current"][2], wrapped[3]])
-        return self._clip(vec)
-
-    def _clip(self, vec: np.ndarray) -> np.ndarray:
-        space = self.observation_space
-        return np.clip(vec.astype(np.float32), space.low, space.high)
 
     def reset(self, *, seed: int | None = None,
               options: dict | None = None) -> tuple[NDArray[np.float32], dict]:
@@ -142,27 +132,52 @@ class SteerEnv(gym.Env):
         yaw = initial.yaw + self.np_random.uniform(-self.yaw_spread, self.yaw_spread)
         self.plant.scenario = self.scenario.model_copy(
             update={"initial": initial.model_copy(update={"yaw": float(yaw)})})
-        self._obs = self.plant.reset(seed=int(self.np_random.integers(2**31 - 1)))
-        return self._vector(self._obs), {"time": self._obs["time"]}
+        self.plant.reset(seed=int(self.np_random.integers(2**31 - 1)))
+        return self._observe()[0], {"time": self.plant.time}
 
     def step(self, action: ArrayLike) -> tuple[NDArray[np.float32], float, bool, bool, dict]:
         action = np.asarray(action, dtype=float).reshape(-1)
-        if action.shape != (1,) or not np.isfinite(action[0]):
+        if action.shape != (1,) or not math.isfinite(action[0]):
             raise ValueError(f"action must be one finite number, got {action!r}")
-        delta = float(np.clip(action[0], -np.pi / 2, np.pi / 2))
-        pos, yaw = self._obs["swimmer_position"], self._obs["swimmer_yaw"]
-        self._obs, info = self.plant.step([pos[0], pos[1], yaw + delta])
+        delta = min(max(float(action[0]), -np.pi / 2), np.pi / 2)
+        pose = self.plant.RS.pose  # the observed pose the agent acted on
+        command = np.array([pose[0], pose[1], float(pose[2]) + delta])
+        if not (math.isfinite(command[0]) and math.isfinite(command[1])
+                and math.isfinite(command[2])):
+            raise CommandError(f"command must be finite, got {command.tolist()}")
+        energy = self.plant.advance_period(command)
         terminated = bool(self._terminated())
-        truncated = bool(self.plant.done) and not terminated
-        reward = -float(self._cost(self._obs, info))
-        return self._vector(self._obs), reward, terminated, truncated, info
+        truncated = self.plant.done and not terminated
+        obs, heading_error, distance2 = self._observe()
+        reward = -float(self._cost(heading_error, distance2, energy))
+        return obs, reward, terminated, truncated, {**self.plant.truth(), "energy_J": energy}
 
-    def _cost(self, obs: dict, info: dict) -> float:
+    def _observe(self) -> tuple[np.ndarray, float, float]:
+        """The observation vector now, the heading error and the squared distance of
+        the reward (:meth:`_cost`), read from the plant's arrays (what
+        :meth:`mtbsim.simulate.plant.Plant.observation` holds, without its dict)."""
+        plant = self.plant
+        pose, centre, yaw_joint = plant.RS.pose, plant.spec.centre, plant.S.joints[2]
+        yaw, ref = float(pose[2]), plant.reference()
+        ex, ey = pose[0] - centre[0], pose[1] - centre[1]
+        vec = np.array([_wrap(ref - yaw), _wrap(yaw), _wrap(yaw_joint[0] - yaw),
+                        yaw_joint[1], yaw_joint[2], self._last_entry(ref)], dtype=np.float32)
+        return np.minimum(np.maximum(vec, self._low, out=vec), self._high, out=vec), \
+            ref - yaw, self._distance2(ex, ey)
+
+    def _last_entry(self, ref: float) -> float:
+        """The observation's last entry: the heading reference (wrapped)."""
+        return _wrap(ref)
+
+    def _distance2(self, ex: float, ey: float) -> float:
+        """The reward's squared distance: magnet to cell, ``(ex, ey)``, m²."""
+        return float(ex * ex + ey * ey)
+
+    def _cost(self, heading_error: float, distance2: float, energy: float) -> float:
+        """The period's cost (minus the reward): see the module docstring."""
         w = self.reward_weights
-        e_theta = obs["heading_reference"] - obs["swimmer_yaw"]
-        e_xy = obs["swimmer_position"][:2] - obs["magnet_pose"][:2]
-        return (w.heading * e_theta**2 + w.position * float(e_xy @ e_xy)) \
-            * self.plant.period + w.energy * max(info["energy_J"], 0.0)
+        return (w.heading * heading_error**2 + w.position * distance2) * self.plant.period \
+            + w.energy * max(energy, 0.0)
 
     def _terminated(self) -> bool:
         return self.plant.lost
@@ -199,20 +214,22 @@ class PathFollowEnv(SteerEnv):
         self.observation_space = spaces.Box(-high, high, dtype=np.float32)
         self.observation_scale[5] = look_ahead
 
-    def _vector(self, obs: dict) -> np.ndarray:
-        vec = super()._vector(obs)
-        vec[5] = self.plant.RS.guide[G_CROSS]  # the guidance's, on the estimate
-        return self._clip(vec)
+    def _last_entry(self, ref: float) -> float:
+        """The observation's last entry: the guidance's cross-track distance, on the
+        estimate."""
+        return self.plant.RS.guide[G_CROSS]
 
-    def _cost(self, obs: dict, info: dict) -> float:
-        w = self.reward_weights
-        e_los = obs["heading_reference"] - obs["swimmer_yaw"]
-        e_ct = self.plant.RS.monitor[G_CROSS]  # the truth's
-        return (w.heading * e_los**2 + w.position * e_ct**2) * self.plant.period \
-            + w.energy * max(info["energy_J"], 0.0)
+    def _distance2(self, ex: float, ey: float) -> float:
+        """The reward's squared distance: the truth's cross-track distance, m²."""
+        return self.plant.RS.monitor[G_CROSS] ** 2
 
     def _terminated(self) -> bool:
         return self.plant.lost or self.plant.RS.acc[8] >= 0.0  # lost or path complete
+
+
+def _wrap(angle: float) -> float:
+    """``angle`` wrapped to [-pi, pi), rad."""
+    return (angle + np.pi) % (2.0 * np.pi) - np.pi
 
 
 def _single_cell(scenario, overrides: dict):

@@ -107,13 +107,14 @@ class Plant:
         self.periods = 0
         self._out = make_buffers(SERIES, self._rows)
         self._chunk_rows = 0
+        self._fixed_args = self.kernel_args(0, self._out)[2:]
         self._advance_to(0)  # the magnet pose and the first output row at t = 0
         return self.observation()
 
     @property
     def time(self) -> float:
         """Simulated time, s."""
-        return float(self.S.step[0] * self.dt)
+        return int(self.S.step[0]) * self.dt
 
     @property
     def lost(self) -> bool:
@@ -142,30 +143,49 @@ class Plant:
         RuntimeError
             Stepping a plant that is done or was never reset.
         """
-        if self.S is None:
-            raise RuntimeError("call reset() before step()")
-        if self.done:
-            raise RuntimeError(f"the run is complete (t = {self.time:g} s): call reset()")
+        self._check_running()
         problem = command_shape_error(command)
         if problem is not None:
             raise CommandError(problem)
-        command = np.asarray(command, dtype=float)
+        info = {"energy_J": self.advance_period(np.asarray(command, dtype=float))}
+        return self.observation(), {**self.truth(), **info}
+
+    def advance_period(self, command: np.ndarray) -> float:
+        """:meth:`step` without its check of ``command`` and without the observation:
+        apply ``command`` (a finite float array (3,), the caller's to check) for one
+        period and advance; returns the energy the drives drew over it, J.
+
+        For a caller that reads the plant's arrays itself (``mtbsim.gym``).
+
+        Raises
+        ------
+        RuntimeError
+            Stepping a plant that is done or was never reset.
+        """
+        self._check_running()
+        S = self.S
         if self.A.ctrl_kind == CTRL_DRIVE:
             clipped = np.clip(command, -1.0, 1.0)
             self.clipped += int(np.count_nonzero(clipped != command))
             command = clipped
-        self.S.command[:] = command
-        energy0 = float(np.sum(self.S.acc[13:16]))
-        self._advance_to(min(int(self.S.step[0]) + self.steps_per_period, self.n_steps))
+        S.command[:] = command
+        energy0 = _drawn(S.acc)
+        self._advance_to(min(int(S.step[0]) + self.steps_per_period, self.n_steps))
         self.periods += 1
-        info = self.truth()
-        info["energy_J"] = float(np.sum(self.S.acc[13:16])) - energy0
-        return self.observation(), info
+        return _drawn(S.acc) - energy0
+
+    def _check_running(self) -> None:
+        if self.S is None:
+            raise RuntimeError("call reset() before step()")
+        if self.done:
+            raise RuntimeError(f"the run is complete (t = {self.time:g} s): call reset()")
 
     def _advance_to(self, target: int) -> None:
-        if not self.record:
+        if self.record:
+            args = self.kernel_args(target, tuple(a[self._chunk_rows:] for a in self._out))
+        else:  # the same arrays at every call: only the target changes
             self._chunk_rows = 0
-        args = self.kernel_args(target, tuple(a[self._chunk_rows:] for a in self._out))
+            args = (self.S, target, *self._fixed_args)
         if self._entry is None:
             rows, reached = closed_loop.advance(*args)
             self._entry = _entry_point(closed_loop.advance, args)
@@ -198,7 +218,7 @@ class Plant:
         S, pose = self.S, self.RS.pose
         return {
             "time": self.time,
-            "heading_reference": self._reference(),
+            "heading_reference": self.reference(),
             "swimmer_position": np.array([pose[0], pose[1], S.y[2]]),
             "swimmer_yaw": float(pose[2]),
             "magnet_pose": np.array([self.spec.centre[0], self.spec.centre[1],
@@ -218,8 +238,9 @@ class Plant:
         ppr_ik_apply(self.A.ik, pose[0], pose[1], pose[2], q)
         return q
 
-    def _reference(self) -> float:
-        """The heading reference now: of time, or the guidance's on the estimate."""
+    def reference(self) -> float:
+        """The heading reference now, rad: of time, or the guidance's on the estimate
+        (the observation's ``heading_reference``)."""
         if self.system.time_reference:
             A = self.A
             return float(reference_eval(A.ref_kind, A.ref_params, self.time))
@@ -261,6 +282,12 @@ class Plant:
         self.spec.R_mag[:] = state.R_mag
         self.clipped, self.periods = state.clipped, state.periods
         self._chunk_rows = 0
+
+
+def _drawn(acc: np.ndarray) -> float:
+    """The energy the three drives have drawn so far, J: the sum of the metric
+    accumulators ``acc[13:16]``, in ``np.sum``'s order, without its call."""
+    return float(acc[13]) + float(acc[14]) + float(acc[15])
 
 
 def _entry_point(dispatcher, args):
