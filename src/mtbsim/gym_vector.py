@@ -21,10 +21,11 @@ returns the reset observation, the final one in ``info["final_obs"]`` and
 ``reset(options={"reset_mask": mask})`` resets the environments of ``mask`` only.
 """
 
+import itertools
 import logging
 import os
 from collections.abc import Iterator
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import ThreadPoolExecutor, wait
 from contextlib import contextmanager
 from typing import Any
 
@@ -85,19 +86,35 @@ class PlantVectorEnv(VectorEnv):
         self.observation_space = batch_space(first.observation_space, self.num_envs)
         self.action_space = batch_space(first.action_space, self.num_envs)
         self.threads = min(threads or len(os.sched_getaffinity(0)), self.num_envs)
-        self._pool = ThreadPoolExecutor(self.threads) if self.threads > 1 else None
-        self._chunks = np.array_split(np.arange(self.num_envs), self.threads)
+        # the calling thread is one of the threads
+        self._pool = ThreadPoolExecutor(self.threads - 1) if self.threads > 1 else None
         self._autoreset = np.zeros(self.num_envs, dtype=bool)
         self._obs = np.zeros(self.observation_space.shape, self.observation_space.dtype)
 
     def _map(self, work, items):
-        """``work(i, item)`` for every environment, on the threads; results in order."""
-        def chunk(indices):
-            return [work(i, items[i]) for i in indices]
+        """``work(i, items[i])`` for every environment, on the threads; results in order.
+
+        Each thread takes the next environment not yet taken (the plants' periods cost
+        unequal times), so which thread steps which plant varies; the results do not.
+        """
+        results = [None] * self.num_envs
+        taken = itertools.count()  # next() is atomic under the GIL
+
+        def drain():
+            while (i := next(taken)) < self.num_envs:
+                results[i] = work(i, items[i])
 
         if self._pool is None:
-            return chunk(range(self.num_envs))
-        return [r for part in self._pool.map(chunk, self._chunks) for r in part]
+            drain()
+            return results
+        helpers = [self._pool.submit(drain) for _ in range(self.threads - 1)]
+        try:
+            drain()
+        finally:  # no helper still steps a plant once this returns or raises
+            wait(helpers)
+        for helper in helpers:
+            helper.result()  # raises a helper's exception
+        return results
 
     def reset(self, *, seed: int | list[int | None] | None = None,
               options: dict | None = None) -> tuple[NDArray[np.float32], dict]:
@@ -144,17 +161,39 @@ class PlantVectorEnv(VectorEnv):
         """Advance every environment by one period (one action each, shape (N, 1))."""
         actions = np.asarray(actions, dtype=float).reshape(self.num_envs, -1)
         results = self._map(self._step_one, actions)
-        infos = {}
-        for i, (*_, info, final) in enumerate(results):
-            if final is not None:
-                infos = self._add_info(infos, final, i)
-            infos = self._add_info(infos, info, i)
+        infos = self._batched_infos(results)
         obs = np.stack([r[0] for r in results], out=self._obs)
         rewards = np.array([r[1] for r in results], dtype=np.float64)
         terminated = np.array([r[2] for r in results], dtype=bool)
         truncated = np.array([r[3] for r in results], dtype=bool)
         self._autoreset = terminated | truncated
         return obs.copy(), rewards, terminated, truncated, infos
+
+    def _batched_infos(self, results: list) -> dict:
+        """The step's infos as :meth:`~gymnasium.vector.VectorEnv._add_info` batches
+        them. When every environment stepped (no reset, no final info) and returned
+        the same keys of numbers and arrays, each key's values are batched in one call."""
+        infos = [r[4] for r in results]
+        keys = infos[0].keys()
+        if all(r[5] is None for r in results) and all(info.keys() == keys for info in infos):
+            batched = {}
+            for key in keys:
+                values = [info[key] for info in infos]
+                kind = type(values[0])
+                if not (kind in (int, float, bool) or issubclass(kind, np.number)
+                        or kind is np.ndarray) or any(type(v) is not kind for v in values):
+                    break  # _add_info's object arrays, or mixed types
+                batched[key] = np.array(values, dtype=kind if kind is not np.ndarray
+                                        else values[0].dtype)
+                batched[f"_{key}"] = np.ones(self.num_envs, dtype=np.bool_)
+            else:
+                return batched
+        batched = {}
+        for i, (*_, info, final) in enumerate(results):
+            if final is not None:
+                batched = self._add_info(batched, final, i)
+            batched = self._add_info(batched, info, i)
+        return batched
 
     def close_extras(self, **kwargs: Any) -> None:
         """Stop the threads."""
