@@ -373,3 +373,40 @@ def test_the_tracked_cell_stays_the_closed_loops_own():
                                   runs["resolved"].position[0])
     other = np.abs(runs["phase-averaged"].position[1] - runs["resolved"].position[1])
     assert 0.0 < other.max() < 0.05e-6  # the wobble, averaged out
+
+
+def test_the_alignment_rate_is_the_torques_stiffness_at_random_poses(wall):
+    """``|m| |B|`` times the largest lab rotational mobility across the axis, from the
+    lab mobility by an eigen-solve (the reference) at random near-wall poses."""
+    from mtbsim.model.swimmer_averaged import alignment_rate
+
+    P, H = wall
+    W, rng = make_mean_work(), np.random.default_rng(11)
+    for _ in range(100):
+        r, q = _random_pose(rng, P, W)
+        B = rng.normal(0.0, 1e-3, 3)
+        mean_mobility(r, q, P, H, W)
+        T = np.kron(np.eye(2), W.Q)
+        rot = (T @ W.M @ T.T)[3:, 3:]
+        R = np.zeros((3, 3))
+        quat_to_matrix(q, R)
+        across = np.eye(3) - np.outer(R[:, 0], R[:, 0])
+        mu = np.linalg.eigvalsh(across @ (0.5 * (rot + rot.T)) @ across).max()
+        expected = P.moment * np.linalg.norm(B) * mu
+        assert alignment_rate(W.M, P.moment, B) == pytest.approx(expected, rel=1e-9)
+
+
+def test_a_strong_field_shortens_the_step_to_its_alignment_time():
+    """Regression: at 200 mT a 10 ms step spanned ~2-4 alignment times and RK4 threw
+    the axis about (mean speed 69 against 29 um/s, exit status 0); the step is now
+    held to MAX_ALIGNMENT_STEP of it and the run follows the short-step one."""
+    extra = {"noise": {"thermal": False},
+             "field": {"kind": "uniform", "times": [0.0, 0.5],
+                       "vectors": [[0.2, 0.0, 0.0], [-0.2, 0.0, 0.0]]},
+             "simulation": {"duration": 1.0, "output_interval": 0.01}}
+    ends = [simulate_population(_population(4, VARY, population={"averaged_dt": adt},
+                                            **extra), threads=1)
+            for adt in (2.5e-4, 1e-2)]
+    np.testing.assert_allclose(ends[1].position, ends[0].position, rtol=0, atol=0.3e-6)
+    assert ends[1].metrics["mean_speed_m_s"] == pytest.approx(
+        ends[0].metrics["mean_speed_m_s"], rel=0.01)

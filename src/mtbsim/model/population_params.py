@@ -55,7 +55,9 @@ class Population(Record):
     ``simulation.dt`` not above it that divides the output interval (so that every
     output row ends a step). Its limit is the cell's turning under the field and the
     wall (``m B / f_r``, tens per second), not the flagellum's turn; docs/model.md
-    ("Phase-averaged cells") gives the step refinement. Ignored by the resolved model."""
+    ("Phase-averaged cells") gives the step refinement. In a strong field the step is
+    shortened to a tenth of the cell's alignment time (``MAX_ALIGNMENT_STEP``; from
+    ~100 mT for MSR-1 at 1 ms). Ignored by the resolved model."""
     threads: int = Field(0, ge=0)
     """Threads that step the cells (0: every core available to the process). The
     result does not depend on it."""

@@ -113,6 +113,22 @@ def mean_mobility(r: FloatArray, q: FloatArray, P: SwimmerConsts, H: MeanHydro,
                       P.mu, P.tail_rate, W.R, height, W.scratch, W.Q, W.M, W.u)
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def alignment_rate(M: FloatArray, moment: float, B: FloatArray) -> float:
+    """The fastest rate, 1/s, at which the cell turns to the field: ``|m| |B| mu``.
+
+    ``mu`` is the larger eigenvalue of the rotational block of the pitched-frame
+    mobility ``M`` (:func:`mean_mobility`) across the cell's axis (rows and columns
+    4 and 5: the axis is the frame's x). The magnetic torque ``m x B`` turns the
+    axis at ``|m| |B| mu sin(angle)``: about the aligned (and the reversed) pose it
+    is a linear relaxation (growth) at this rate, whatever the pose of the field.
+    """
+    a, c = M[4, 4], M[5, 5]
+    b = 0.5 * (M[4, 5] + M[5, 4])
+    mu = 0.5 * (a + c) + np.sqrt(0.25 * (a - c) * (a - c) + b * b)
+    return abs(moment) * np.sqrt(B[0] * B[0] + B[1] * B[1] + B[2] * B[2]) * mu
+
+
 @njit(cache=True, error_model="numpy")
 def mobility_factor(M: FloatArray, L: FloatArray) -> None:
     """Cholesky factor ``L`` of the mobility ``M`` (overwritten); where the

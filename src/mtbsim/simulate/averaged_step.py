@@ -29,6 +29,16 @@ from mtbsim.physics.linalg import quat_rate
 from mtbsim.physics.typing import FloatArray
 from mtbsim.simulate.thermal import STREAM_RFD, STREAM_THERMAL, NoiseConsts
 
+MAX_ALIGNMENT_STEP = 0.1
+"""The longest step, in units of the cell's alignment time ``1 / (|m| |B| mu)``
+(:func:`~mtbsim.model.swimmer_averaged.alignment_rate`), that the population's
+phase-averaged cell takes (``simulate.population.advance_cell_averaged``). RK4 is
+stable to 2.8 of it, but the splitting's thermal increment after the deterministic
+step makes the variance of the axis's fluctuation about the field
+``2 z / (1 - exp(-2 z))`` times the exact one at ``z`` = step / alignment time:
++10 % at 0.1 (at 1 mT the 1 ms default is ~1e-3 of MSR-1's alignment time; the
+limit binds above ~50-100 mT)."""
+
 
 @njit(cache=True, error_model="numpy", inline="always")
 def averaged_rhs(t: float, y: FloatArray, spec: FieldSpec, P: SwimmerConsts, H: MeanHydro,

@@ -24,10 +24,11 @@ from typing import TYPE_CHECKING, NamedTuple
 import numpy as np
 from numba import njit
 
+from mtbsim.model.field import field_at
 from mtbsim.model.swimmer import cell_consts, make_workspace
-from mtbsim.model.swimmer_averaged import make_mean_work
+from mtbsim.model.swimmer_averaged import alignment_rate, make_mean_work, mean_mobility
 from mtbsim.physics.linalg import wrap_angle
-from mtbsim.simulate.averaged_step import averaged_kick, averaged_rk4
+from mtbsim.simulate.averaged_step import MAX_ALIGNMENT_STEP, averaged_kick, averaged_rk4
 from mtbsim.simulate.closed_loop import _magnet_pose
 from mtbsim.simulate.swimmer_step import (
     N_STATE,
@@ -162,17 +163,29 @@ def advance_cell_averaged(y: FloatArray, yaw: float, first: int, n_steps: int, e
     magnet's pose at each step's start, middle and end (``spec``, ``spec_mid``,
     ``spec_end``, written here with the arm); the thermal increment is keyed by the
     step's first swimmer step. No tail phase.
+
+    Where the field is strong, a step is shortened (to whole swimmer steps) so that
+    it spans at most :data:`MAX_ALIGNMENT_STEP` of the cell's alignment time
+    (:func:`~mtbsim.model.swimmer_averaged.alignment_rate`, taken at the last step's
+    end; at the call's start, at the start).
     """
     B, G, v = np.zeros(3), np.zeros((3, 3)), np.zeros(6)
     k4, ytmp, yt = np.zeros((4, N_STATE)), np.zeros(N_STATE), np.zeros(N_STATE)
     T, vec, q_mid = np.zeros((4, 4)), np.zeros((6, 6)), np.zeros(3)
     step, end = first, first + n_steps
+    if A is not None:
+        _magnet_pose(A, joints[0], T, spec.centre, spec.R_mag)
+    field_at(first * dt, y[0:3], spec, B, G)
+    mean_mobility(y[0:3], y[3:7], P, H, W)
+    rate = alignment_rate(W.M, P.moment, B)
     while True:
         if step % every == 0:
             _record(step // every, y, yaw, pos, axis, yaws)
         if step == end:
             break
         s = min(steps - step % steps, end - step)
+        if rate * s * dt > MAX_ALIGNMENT_STEP:  # a strong field: a shorter step
+            s = max(1, min(s, int(MAX_ALIGNMENT_STEP / (rate * dt))))
         local = step - first
         previous = body_yaw(y[3:7])
         for i in range(N_STATE):
@@ -186,6 +199,7 @@ def advance_cell_averaged(y: FloatArray, yaw: float, first: int, n_steps: int, e
             _magnet_pose(A, joints[local + s], T, spec_end.centre, spec_end.R_mag)
         h = s * dt
         averaged_rk4(step * dt, y, h, spec, spec_mid, spec_end, P, H, W, B, G, v, k4, ytmp)
+        rate = alignment_rate(W.M, P.moment, B)  # at the step's last stage, for the next
         if N.enabled:
             averaged_kick(y, yt, h, step, P, H, N, W, vec)
         yaw += wrap_angle(body_yaw(y[3:7]) - previous)
