@@ -22,51 +22,8 @@ import argparse
 import os
 import time
 
-from mtbsim.app.config.loading import load_scenario
-from mtbsim.app.run.api import simulate
+from bench_table import population_rate, population_scenario, single_cell_rate
 from mtbsim.app.run.population import simulate_population
-
-NEAR_WALL = {
-    "noise.thermal": True,
-    "simulation.output_interval": 0.02,
-    "population": {"seed": 1, "vary": {
-        "swimmer.magnetic_moment": {"distribution": "truncnormal", "mean": 2.0e-16,
-                                    "std": 0.6e-16, "low": 0.5e-16, "high": 4.0e-16},
-        "swimmer.tail_rate": {"distribution": "truncnormal", "mean": 1.0, "std": 0.1,
-                              "low": 0.8, "high": 1.2, "relative": True},
-        "size_factor": {"distribution": "truncnormal", "mean": 1.0, "std": 0.1,
-                        "low": 0.8, "high": 1.2},
-        "initial.position[0]": {"low": -100e-6, "high": 100e-6},
-        "initial.position[1]": {"low": -100e-6, "high": 100e-6},
-        "initial.yaw": {"low": -3.14159, "high": 3.14159}}},
-    "field": {"kind": "uniform", "vectors": [[1e-3, 0.0, 0.0]],
-              "background": [0.0, 50e-6, 0.0]},
-}
-
-
-def _population(cells: int, duration: float, model: dict):
-    return load_scenario("msr1-wall", **{**NEAR_WALL, "simulation.duration": duration,
-                                         "population.size": cells, **model})
-
-
-def single_rate(duration: float) -> float:
-    """Cell-seconds per wall second of one single-cell run (end to end)."""
-    s = load_scenario("msr1-wall", **{"noise.thermal": True,
-                                      "simulation.duration": duration})
-    simulate(s.model_copy(update={"simulation": s.simulation.model_copy(
-        update={"duration": 0.01})}))  # load the kernels
-    start = time.perf_counter()
-    simulate(s)
-    return duration / (time.perf_counter() - start)
-
-
-def population_rate(cells: int, duration: float, threads: int, model: dict) -> float:
-    """Cell-seconds per wall second of a population run."""
-    simulate_population(_population(2, 0.02, model), threads=1)  # load the kernels
-    s = _population(cells, duration, model)
-    start = time.perf_counter()
-    simulate_population(s, threads=threads)
-    return cells * duration / (time.perf_counter() - start)
 
 
 def main() -> None:
@@ -85,7 +42,7 @@ def main() -> None:
     model = {"population.model": a.model, "population.averaged_dt": a.averaged_dt}
     cores = len(os.sched_getaffinity(0))
     print(f"load average before: {os.getloadavg()[0]:.2f} ({cores} cores)")
-    single = single_rate(a.sample_duration)
+    single = single_cell_rate(a.sample_duration)
     one = population_rate(a.sample_cells, a.sample_duration, 1, model)
     every = population_rate(a.sample_cells, a.sample_duration, cores, model)
     print("| measurement | cell-s per wall s | per core |")
@@ -100,7 +57,7 @@ def main() -> None:
           f"{every / cores / single:.3g}x | |")
     if a.full:
         start = time.perf_counter()
-        simulate_population(_population(a.cells, a.duration, model), threads=cores)
+        simulate_population(population_scenario(a.cells, a.duration, model), threads=cores)
         wall = time.perf_counter() - start
         how = "measured"
     else:

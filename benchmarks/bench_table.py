@@ -25,6 +25,7 @@ from numba import njit
 from mtbsim import __version__
 from mtbsim.app.config.loading import load_scenario
 from mtbsim.app.run.api import simulate, simulate_many
+from mtbsim.app.run.population import simulate_population
 from mtbsim.app.run.provenance import cpu_model
 from mtbsim.model.field import field_at, make_field_spec
 from mtbsim.model.field_params import FixedMagnet
@@ -116,6 +117,65 @@ def closed_loop(rows: list) -> float:
     rows.append(("paper-i with thermal noise + Kalman camera (docs/rig.md)", t_rig, "s"))
     rows.append(("  cost of noise + camera over paper-i", 100.0 * (t_rig / t - 1.0), "%"))
     return t / sim.duration
+
+
+NEAR_WALL = {
+    "noise.thermal": True,
+    "simulation.output_interval": 0.02,
+    "population": {"seed": 1, "vary": {
+        "swimmer.magnetic_moment": {"distribution": "truncnormal", "mean": 2.0e-16,
+                                    "std": 0.6e-16, "low": 0.5e-16, "high": 4.0e-16},
+        "swimmer.tail_rate": {"distribution": "truncnormal", "mean": 1.0, "std": 0.1,
+                              "low": 0.8, "high": 1.2, "relative": True},
+        "size_factor": {"distribution": "truncnormal", "mean": 1.0, "std": 0.1,
+                        "low": 0.8, "high": 1.2},
+        "initial.position[0]": {"low": -100e-6, "high": 100e-6},
+        "initial.position[1]": {"low": -100e-6, "high": 100e-6},
+        "initial.yaw": {"low": -3.14159, "high": 3.14159}}},
+    "field": {"kind": "uniform", "vectors": [[1e-3, 0.0, 0.0]],
+              "background": [0.0, 50e-6, 0.0]},
+}
+"""A free-swimming population near the wall (``msr1-wall``) with thermal noise: drawn
+moments (Reufer et al. 2014), tail rates, sizes and start poses; 20 ms output."""
+
+
+def population_scenario(cells: int, duration: float, model: dict):
+    """The :data:`NEAR_WALL` population of ``cells`` over ``duration`` s."""
+    return load_scenario("msr1-wall", **{**NEAR_WALL, "simulation.duration": duration,
+                                         "population.size": cells, **model})
+
+
+def single_cell_rate(duration: float) -> float:
+    """Cell-seconds per wall second of one single-cell run (``msr1-wall`` with thermal
+    noise, end to end, in memory)."""
+    s = load_scenario("msr1-wall", **{"noise.thermal": True,
+                                      "simulation.duration": duration})
+    simulate(s.model_copy(update={"simulation": s.simulation.model_copy(
+        update={"duration": 0.01})}))  # load the kernels
+    start = time.perf_counter()
+    simulate(s)
+    return duration / (time.perf_counter() - start)
+
+
+def population_rate(cells: int, duration: float, threads: int, model: dict) -> float:
+    """Cell-seconds per wall second of a :data:`NEAR_WALL` population run; ``model``:
+    the ``population.model`` / ``population.averaged_dt`` overrides."""
+    simulate_population(population_scenario(2, 0.02, model), threads=1)  # load the kernels
+    s = population_scenario(cells, duration, model)
+    start = time.perf_counter()
+    simulate_population(s, threads=threads)
+    return cells * duration / (time.perf_counter() - start)
+
+
+def populations(rows: list, cells: int = 32, duration: float = 2.0) -> None:
+    """A phase-averaged population near the wall on one thread, against a single-cell
+    run of the same cell (issue 19's per-core target)."""
+    single = single_cell_rate(duration)
+    pop = population_rate(cells, duration, 1, {"population.model": "phase-averaged"})
+    rows.append(("msr1-wall + thermal noise, single-cell run", single, "cell-s/s"))
+    rows.append((f"population of {cells} near the wall, phase-averaged, 1 thread", pop,
+                 "cell-s/s"))
+    rows.append(("  per core over the single-cell run", pop / single, "x"))
 
 
 def naive_port(rows: list, ours_per_sim_s: float, window: float) -> None:
@@ -375,6 +435,7 @@ def main(argv=None) -> int:
     kernels(rows)
     free_swimming(rows)
     per = closed_loop(rows)
+    populations(rows)
     naive_port(rows, per, args.port_window)
     if not args.quick:
         batch(rows)
