@@ -323,7 +323,6 @@ class Result:
         ``metrics.json``, ``provenance.json``, ``scenario.toml`` and the figures. Use
         :meth:`save` unless you manage the folder yourself.
         """
-        from mtbsim.app.figures.plots import save_figures
         from mtbsim.app.results.netcdf import write_dataset
 
         folder = Path(folder)
@@ -336,7 +335,9 @@ class Result:
         (folder / "provenance.json").write_text(json.dumps(self.provenance, indent=2)
                                                 + "\n")
         (folder / "scenario.toml").write_text(scenario_to_toml(self.scenario))
-        if figures:
+        if figures:  # matplotlib only where it draws
+            from mtbsim.app.figures.plots import save_figures
+
             save_figures(self.series(), folder, scenario=self.scenario)
 
     def save(self, directory: str | Path, figures: bool = True,
