@@ -376,12 +376,17 @@ def _run_one(scenario, target: Path, figures: bool, force: bool, quiet: bool = T
     # no summary of its own: the line returned here is the run's one summary
     bar = RunProgress(scenario.name, scenario.simulation.duration, quiet=quiet,
                       summary=False)
+    helper = _figure_helper if figures else None
     with staged(target, force) as folder:
         result = simulate(scenario, stream_to=folder / "result.nc", progress=bar.update,
                           compile_s=compile_s)
         bar.close()
-        result.write_files(folder, figures)
+        if helper is not None:  # drawn there while the other files are written here
+            helper.submit(result.series(), folder, scenario=scenario)
+        result.write_files(folder, figures and helper is None)
         result.close()
+        if helper is not None:
+            helper.wait()
     m = result.metrics
     outside = m.get("outside_validated_range_fraction") or 0.0
     if outside > 0.0:
@@ -415,10 +420,18 @@ def _run_population(scenario, target: Path, figures: bool, force: bool, quiet: b
             f"in {result.provenance['wall_time_s']:.3g} s -> {target}")
 
 
-def _worker_signals() -> None:
-    """A parallel worker ignores Ctrl-C (the parent stops it) and dies on SIGTERM."""
+_figure_helper = None
+"""In a run's worker: the :class:`~mtbsim.app.figures.helper.FigureHelper` that draws its
+figures, where the command started one (set by :func:`_worker_init`)."""
+
+
+def _worker_init(helper=None) -> None:
+    """A parallel worker ignores Ctrl-C (the parent stops it) and dies on SIGTERM; it
+    sends its figures to ``helper``, if given (else it draws them itself)."""
+    global _figure_helper
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    _figure_helper = helper
 
 
 def run_errors() -> tuple[type[Exception], ...]:
@@ -436,13 +449,14 @@ def run_errors() -> tuple[type[Exception], ...]:
 
 
 def _execute(scenarios, targets, figures: bool, force: bool, jobs: int, stop,
-             quiet: bool, compile_s: float = 0.0) -> list[str]:
+             quiet: bool, compile_s: float = 0.0, helper=None) -> list[str]:
     """Run every scenario in worker processes, printing one line per finished run;
     returns the errors of the runs that failed (the others still finish and are saved).
 
     The runs go to workers even with ``jobs == 1`` so that this process only waits and
     notices a signal within 0.1 s whatever the workers are computing. One run shows its
-    own progress bar; several show one bar of finished runs.
+    own progress bar; several show one bar of finished runs. ``helper`` (a
+    :class:`~mtbsim.app.figures.helper.FigureHelper`, for one run) draws the figures.
     """
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor, wait
@@ -454,7 +468,8 @@ def _execute(scenarios, targets, figures: bool, force: bool, jobs: int, stop,
     single = len(scenarios) == 1
     batch = BatchProgress(len(scenarios), quiet=quiet or single)
     # fork: the workers start at once with the modules already imported
-    pool = ProcessPoolExecutor(max(1, min(jobs, len(scenarios))), initializer=_worker_signals,
+    pool = ProcessPoolExecutor(max(1, min(jobs, len(scenarios))), initializer=_worker_init,
+                               initargs=(helper,),
                                mp_context=multiprocessing.get_context("fork"))
     try:
         futures = [pool.submit(_run_one, s, t, figures, force, quiet or not single,
@@ -503,6 +518,7 @@ def _run(sources, out: Path, assignments, duration, figures: bool, jobs: int, st
             check_target(target, force)
         if not allow_large:
             _check_disk(scenarios, out)
+        helper = _start_figure_helper(scenarios) if figures else None
         try:
             _build_tables(scenarios)
             # once per machine, here: the forked workers inherit the loaded kernels
@@ -510,12 +526,25 @@ def _run(sources, out: Path, assignments, duration, figures: bool, jobs: int, st
             _announce_long_runs(scenarios)
             stop.check()
             errors = _execute(scenarios, targets, figures, force, jobs, stop, quiet,
-                              compile_s)
+                              compile_s, helper)
         finally:  # after an interruption: what killed workers left behind
+            if helper is not None:
+                helper.close()
             for target in targets:
                 remove_scratch(target)
     if errors:
         raise _RunsFailed(errors, len(scenarios))
+
+
+def _start_figure_helper(scenarios):
+    """A :class:`~mtbsim.app.figures.helper.FigureHelper` for a single run (it imports
+    matplotlib while this process loads the kernels); ``None`` for several runs, which
+    the workers draw in parallel themselves, and for a population."""
+    if len(scenarios) != 1 or scenarios[0].population is not None:
+        return None
+    from mtbsim.app.figures.helper import FigureHelper
+
+    return FigureHelper()
 
 
 def _check_controllers(scenarios) -> None:

@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from mtbsim.app.figures.axes import MAX_POINTS, UM, _legend, _line, _save, _subplots, _title
+from mtbsim.app.figures.options import figure_options
 
 JOINTS = ("d1", "d2", "theta3")
 FORMATS = ("png", "pdf", "svg")
@@ -23,7 +24,7 @@ INSET_FONT = 7.5
 """Font size of inset tick labels, pt."""
 
 if TYPE_CHECKING:
-    from collections.abc import Mapping
+    from collections.abc import Callable, Mapping
 
     from mtbsim.model.scenario import Scenario
 
@@ -108,21 +109,21 @@ def _single(t, y, out: Path, name: str, fmt: str, dpi: float, file: str, ylabel:
                  {"left": 0.13, "right": 0.97, "bottom": 0.14, "top": 0.84})
 
 
-def _swimmer_figures(s, out: Path, name: str, fmt: str, dpi: float) -> list[Path]:
+def _swimmer_tasks(s, out: Path, name: str, fmt: str, dpi: float) -> list:
     t = s["time"]
-    files = [_trajectory(s, out, name, fmt, dpi)]
+    tasks = [lambda: [_trajectory(s, out, name, fmt, dpi)]]
     if "heading_reference" not in s:  # closed loop: the heading figure shows the yaw
-        files.append(_single(t, np.degrees(s["swimmer_yaw"]), out, name, fmt, dpi, "yaw",
-                             "yaw (deg)", "swimmer yaw"))
+        tasks.append(lambda: [_single(t, np.degrees(s["swimmer_yaw"]), out, name, fmt,
+                                      dpi, "yaw", "yaw (deg)", "swimmer yaw")])
     if "swimmer_velocity" in s:
-        speed = np.linalg.norm(s["swimmer_velocity"], axis=1) * UM
-        files.append(_single(t, speed, out, name, fmt, dpi, "speed", "speed (µm/s)",
-                             "swimming speed"))
+        tasks.append(lambda: [_single(t, np.linalg.norm(s["swimmer_velocity"], axis=1) * UM,
+                                      out, name, fmt, dpi, "speed", "speed (µm/s)",
+                                      "swimming speed")])
     gap = s["wall_gap"] if "wall_gap" in s else np.array([np.inf])
     if np.all(np.isfinite(gap)):
-        files.append(_single(t, gap * UM, out, name, fmt, dpi, "wall_gap", "gap (µm)",
-                             "smallest body-wall gap"))
-    return files
+        tasks.append(lambda: [_single(t, gap * UM, out, name, fmt, dpi, "wall_gap",
+                                      "gap (µm)", "smallest body-wall gap")])
+    return tasks
 
 
 def _position_figure(s, out: Path, name: str, fmt: str, dpi: float) -> Path:
@@ -246,27 +247,48 @@ def save_figures(series: Mapping[str, np.ndarray], out: Path, scenario: Scenario
     inset : (t0, t1), optional
         Time window of the insets, s; default: around the largest heading error.
     """
+    return [path for task in figure_tasks(series, out, **figure_options(scenario), fmt=fmt,
+                                          dpi=dpi, inset=inset)
+            for path in task()]
+
+
+def figure_tasks(series: Mapping[str, np.ndarray], out: Path, name: str = "",
+                 lead_angle: float | None = None, rig: Scenario | None = None,
+                 fmt: str = "png", dpi: float = 100,
+                 inset: tuple[float, float] | None = None) -> list[Callable[[], list[Path]]]:
+    """The figures of :func:`save_figures`, one task each, to be run in this order or
+    apart (each writes its own files and returns their paths).
+
+    Parameters
+    ----------
+    series : dict
+        Series names to arrays (``Result.series()``).
+    out : path
+        Folder of the figures.
+    name : str
+        The scenario's name, written on every figure.
+    lead_angle : float, optional
+        The allowed lead of the magnet's yaw over the swimmer's, rad.
+    rig : Scenario, optional
+        The scenario of a run whose rig has figures of its own
+        (:func:`figure_options`).
+    fmt : {"png", "pdf", "svg"}
+    dpi : float
+        Resolution of raster output, dots per inch.
+    inset : (t0, t1), optional
+        Time window of the insets, s; default: around the largest heading error.
+    """
     if fmt not in FORMATS:
         raise ValueError(f"unknown figure format {fmt!r} (known: {', '.join(FORMATS)})")
     out = Path(out)
-    name = scenario.name if scenario is not None else ""
-    files = _swimmer_figures(series, out, name, fmt, dpi)
-    if "magnet_position" in series:
-        lead = scenario.arm.limits.lead_angle if scenario is not None else None
-        files += [_position_figure(series, out, name, fmt, dpi),
-                  _heading_figure(series, out, name, fmt, dpi, inset, lead),
-                  _error_figure(series, out, name, fmt, dpi)]
-        if scenario is not None and _rig_on(scenario):
+    s = series
+    tasks = _swimmer_tasks(s, out, name, fmt, dpi)
+    if "magnet_position" in s:
+        tasks += [lambda: [_position_figure(s, out, name, fmt, dpi)],
+                  lambda: [_heading_figure(s, out, name, fmt, dpi, inset, lead_angle)],
+                  lambda: [_error_figure(s, out, name, fmt, dpi)]]
+        if rig is not None:
             from mtbsim.app.figures.rig_plots import rig_figure
 
-            files += rig_figure(series, scenario, out, fmt=fmt, dpi=dpi)
-    return files
-
-
-def _rig_on(scenario) -> bool:
-    """Whether a closed-loop run has a rig worth its own top view: a path or target
-    reference, or a camera (the estimate beside the truth)."""
-    from mtbsim.model.arm_params import TIME_REFERENCES
-
-    return (not isinstance(scenario.control.reference, TIME_REFERENCES)
-            or scenario.sensing.camera)
+            tasks.append(lambda: rig_figure(s, rig, out, fmt=fmt, dpi=dpi))
+    return tasks
