@@ -15,9 +15,12 @@ unit time where the parameter is an angular rate, and an angular rate (``rpm``) 
 where a parameter is a frequency counts turns. A temperature may be given on an offset
 scale (``"25 degC"``, ``"77 degF"``: 298.15 K); no other quantity takes one.
 
-pint is imported (~0.3 s) and its registry built only when a value carries a unit;
-the parsed definitions are cached in the user's cache folder (``platformdirs``:
-``~/.cache/mtbsim``), which brings the registry from ~0.5 s to ~0.05 s.
+pint is imported (~0.3 s) and its registry built only when a value carries a unit
+not converted before; the parsed definitions are cached in the user's cache folder
+(``platformdirs``: ``~/.cache/mtbsim``), which brings the registry from ~0.5 s to
+~0.05 s, and so is each unit's factor to SI once pint has found it (a JSON file named by
+pint's version and this module's source): a preset's units are then read without pint.
+The cached factor is pint's float itself, so a value comes out the same either way.
 """
 
 import functools
@@ -210,6 +213,10 @@ def to_si(value: float | str, dimension: str) -> float:
     if isinstance(match, float):
         return match
     number, unit = float(match.group(1)), match.group(2)
+    key = f"{unit}\t{dimension}"
+    factors = _factors()
+    if key in factors:  # pint not needed (nor imported) for a unit read before
+        return _scaled(match.group(1), factors[key])
     ureg, parsed = _parse(value, unit)
     target = ureg.Unit(DIMENSIONS[dimension].unit)
     try:
@@ -225,7 +232,54 @@ def to_si(value: float | str, dimension: str) -> float:
     if quantity.dimensionality != target.dimensionality:
         raise ValueError(f"expected {DIMENSIONS[dimension].words}, got "
                          f"{_words(ureg, quantity.dimensionality)} ({value!r})")
-    return _scaled(match.group(1), float(quantity.to(target).magnitude))
+    factor = float(quantity.to(target).magnitude)
+    _remember(key, factor)
+    return _scaled(match.group(1), factor)
+
+
+def _factors_path() -> Path:
+    """The file of the factors to SI found by pint, in the user's cache folder, named by
+    a hash of pint's version and this module's source (which defines the units)."""
+    import hashlib
+    from importlib import metadata
+
+    import platformdirs
+
+    digest = hashlib.sha256(metadata.version("pint").encode() + b"\0"
+                            + Path(__file__).read_bytes()).hexdigest()[:16]
+    return platformdirs.user_cache_path("mtbsim") / f"unit-factors-{digest}.json"
+
+
+@functools.cache
+def _factors() -> dict[str, float]:
+    """``{"<unit>\\t<dimension>": factor to SI}`` of the units converted before (on
+    this machine, by the same pint and the same definitions): a run of a preset reads
+    its units without importing pint (~0.3 s). Empty where the file cannot be read."""
+    import json
+
+    try:
+        factors = json.loads(_factors_path().read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return {}
+    return factors if isinstance(factors, dict) else {}
+
+
+def _remember(key: str, factor: float) -> None:
+    """Add a factor found by pint to :func:`_factors` and to its file (written whole and
+    renamed into place; not at all where the folder cannot be written)."""
+    import json
+    import os
+
+    factors = _factors()
+    factors[key] = factor
+    path = _factors_path()
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_name(f".{path.name}.{os.getpid()}")
+        tmp.write_text(json.dumps(factors, sort_keys=True), encoding="utf-8")
+        tmp.replace(path)
+    except OSError:
+        return
 
 
 def _quantity_match(value):
