@@ -123,17 +123,23 @@ def _draw_in_two(tasks: list) -> list[Path]:
         return [path for task in tasks for path in task()]
     read, write = os.pipe()
     pid = os.fork()
-    if pid == 0:  # the fork: the odd tasks
-        os.close(read)
-        code = 0
+    if pid == 0:  # the fork: the odd tasks; it never returns into the helper's code
+        code = 1
         try:
-            answer = ("ok", [task() for task in tasks[1::2]])
-        except Exception as exc:
-            answer, code = ("error", _picklable(exc)), 1
-        with os.fdopen(write, "wb") as pipe:
-            pickle.dump(answer, pipe)
-        os._exit(code)
+            os.close(read)
+            try:
+                answer = ("ok", [task() for task in tasks[1::2]])
+                code = 0
+            except Exception as exc:
+                answer = ("error", _picklable(exc))
+            with os.fdopen(write, "wb") as pipe:
+                pickle.dump(answer, pipe)
+        finally:
+            os._exit(code)
     os.close(write)
+    # ended by the command (an interrupted run): the fork goes too, drawing into a
+    # folder that is being removed
+    before = signal.signal(signal.SIGTERM, lambda signum, frame: _end(pid))
     try:
         mine = [task() for task in tasks[0::2]]
     finally:
@@ -143,11 +149,20 @@ def _draw_in_two(tasks: list) -> list[Path]:
             except EOFError:
                 status, theirs = "error", RuntimeError("a figure process ended early")
         os.waitpid(pid, 0)
+        signal.signal(signal.SIGTERM, before)
     if status == "error":
         raise theirs
     files = [None] * len(tasks)
     files[0::2], files[1::2] = mine, theirs
     return [path for paths in files for path in paths]
+
+
+def _end(pid: int) -> None:
+    """Kill the fork ``pid`` and end this process (its SIGTERM handler)."""
+    try:
+        os.kill(pid, signal.SIGKILL)
+    finally:
+        os._exit(1)
 
 
 def _picklable(exc: Exception) -> Exception:
