@@ -59,6 +59,24 @@ def test_a_cached_factor_gives_the_same_float_as_pint(monkeypatch):
             assert units.to_si(text, dimension) == fresh  # from the cache
 
 
+def test_a_damaged_factor_file_is_read_around(tmp_path, monkeypatch):
+    """Entries that are not positive finite floats are dropped and found by pint again
+    (regression: a string or a negative number came back as the unit's factor)."""
+    path = tmp_path / "unit-factors.json"
+    path.write_text('{"cm\\tlength": "0.01", "um\\tlength": -1e-6, "ms\\ttime": 1e308}',
+                    encoding="utf-8")
+    monkeypatch.setattr(units, "_factors_path", lambda: path)
+    units._factors.cache_clear()
+    try:
+        assert units.to_si("2 cm", "length") == 0.02
+        assert units.to_si("50 um", "length") == 5e-5
+        assert "ms\ttime" in units._factors()  # a float entry is kept (not checked)
+    finally:
+        units._factors.cache_clear()
+    json_now = path.read_text(encoding="utf-8")
+    assert '"cm\\tlength": 0.01' in json_now  # rewritten with pint's factor
+
+
 def _series(n: int = 400) -> dict:
     t = np.linspace(0.0, 1.0, n)
     rng = np.random.default_rng(1)

@@ -261,7 +261,11 @@ def _factors() -> dict[str, float]:
         factors = json.loads(_factors_path().read_text(encoding="utf-8"))
     except (OSError, ValueError):
         return {}
-    return factors if isinstance(factors, dict) else {}
+    if not isinstance(factors, dict):
+        return {}
+    # a damaged entry is dropped: pint finds that unit again
+    return {key: value for key, value in factors.items()
+            if isinstance(value, float) and math.isfinite(value) and value > 0.0}
 
 
 def _remember(key: str, factor: float) -> None:
