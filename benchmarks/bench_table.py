@@ -233,6 +233,15 @@ def _noop(point) -> dict:
     return {}
 
 
+def _by_value() -> None:
+    """Pickle this module's functions (``_noop``) by value for the dask workers, which
+    cannot import it by its name (``mtbsim bench`` loads it from the checkout's file:
+    its workers failed with "No module named 'bench_table'")."""
+    import cloudpickle
+
+    cloudpickle.register_pickle_by_value(sys.modules[__name__])
+
+
 def studies(rows: list, n_runs: int = 16, duration: float = 1.0) -> None:
     """The study engine on dask: 1 and all workers against ``simulate_many`` on the same
     ``paper-i`` runs, the per-task overhead, the cluster start and a worker's warm-up."""
@@ -243,6 +252,7 @@ def studies(rows: list, n_runs: int = 16, duration: float = 1.0) -> None:
     from mtbsim.app.studies import parse_study
     from mtbsim.app.studies.engine import KernelWarmup, design_tasks
 
+    _by_value()
     study = parse_study({"scenario": "paper-i", "design": {"kind": "grid"},
                          "overrides": {"simulation.duration": duration},
                          "metrics": ["heading_error_rms_rad", "electrical_energy_J"],

@@ -67,3 +67,20 @@ def test_a_child_s_peak_memory_is_its_own_not_the_benchmark_s():
     _, peak = bench._run_measured([sys.executable, "-c", "import time; time.sleep(0.3)"])
     assert 1.0 < peak < 100.0, peak
     del ballast
+
+
+def test_the_study_benchmark_s_task_reaches_a_worker_that_cannot_import_the_module(tmp_path):
+    """Regression: ``mtbsim bench``'s study rows sent ``_noop`` by reference to
+    ``bench_table``, which a dask worker cannot import (every worker died)."""
+    import pickle
+    import subprocess
+
+    import cloudpickle
+
+    bench._by_value()
+    payload = cloudpickle.dumps(bench._noop)
+    code = "import pickle, sys; print(pickle.loads(sys.stdin.buffer.read())({'x': 1}))"
+    out = subprocess.run([sys.executable, "-c", code], input=payload, capture_output=True,
+                         cwd=tmp_path, check=True).stdout
+    assert out.strip() == b"{}"
+    assert pickle.loads(payload)({}) == {}
