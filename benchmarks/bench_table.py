@@ -233,13 +233,14 @@ def _noop(point) -> dict:
     return {}
 
 
-def _by_value() -> None:
-    """Pickle this module's functions (``_noop``) by value for the dask workers, which
-    cannot import it by its name (``mtbsim bench`` loads it from the checkout's file:
-    its workers failed with "No module named 'bench_table'")."""
-    import cloudpickle
+def _ship_module(client) -> None:
+    """Make this module importable on ``client``'s workers (dask's ``UploadFile``): a
+    task that names one of its functions (``_noop``) is pickled by reference, and
+    ``mtbsim bench`` loads the module from the checkout's file, which a worker cannot
+    import ("No module named 'bench_table'": every worker died)."""
+    from distributed.diagnostics.plugin import UploadFile
 
-    cloudpickle.register_pickle_by_value(sys.modules[__name__])
+    client.register_plugin(UploadFile(__file__))
 
 
 def studies(rows: list, n_runs: int = 16, duration: float = 1.0) -> None:
@@ -252,7 +253,6 @@ def studies(rows: list, n_runs: int = 16, duration: float = 1.0) -> None:
     from mtbsim.app.studies import parse_study
     from mtbsim.app.studies.engine import KernelWarmup, design_tasks
 
-    _by_value()
     study = parse_study({"scenario": "paper-i", "design": {"kind": "grid"},
                          "overrides": {"simulation.duration": duration},
                          "metrics": ["heading_error_rms_rad", "electrical_energy_J"],
@@ -282,6 +282,7 @@ def studies(rows: list, n_runs: int = 16, duration: float = 1.0) -> None:
                           dashboard_address=":0", silence_logs=logging.ERROR) as cluster, \
                 Client(cluster) as client:
             started = time.perf_counter() - t0
+            _ship_module(client)
             t0 = time.perf_counter()
             client.register_plugin(KernelWarmup(scenarios), name=KernelWarmup.name)
             registered = time.perf_counter() - t0

@@ -69,18 +69,17 @@ def test_a_child_s_peak_memory_is_its_own_not_the_benchmark_s():
     del ballast
 
 
-def test_the_study_benchmark_s_task_reaches_a_worker_that_cannot_import_the_module(tmp_path):
+
+def test_the_study_benchmark_s_task_reaches_a_worker_that_cannot_import_the_module():
     """Regression: ``mtbsim bench``'s study rows sent ``_noop`` by reference to
-    ``bench_table``, which a dask worker cannot import (every worker died)."""
-    import pickle
-    import subprocess
+    ``bench_table``, which a dask worker could not import (every worker died and the
+    benchmark hung)."""
+    import logging
 
-    import cloudpickle
+    from dask.distributed import Client, LocalCluster
 
-    bench._by_value()
-    payload = cloudpickle.dumps(bench._noop)
-    code = "import pickle, sys; print(pickle.loads(sys.stdin.buffer.read())({'x': 1}))"
-    out = subprocess.run([sys.executable, "-c", code], input=payload, capture_output=True,
-                         cwd=tmp_path, check=True).stdout
-    assert out.strip() == b"{}"
-    assert pickle.loads(payload)({}) == {}
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
+                      dashboard_address=":0", silence_logs=logging.ERROR) as cluster, \
+            Client(cluster) as client:
+        bench._ship_module(client)
+        assert client.submit(bench._noop, {"x": 1.0}).result(timeout=60) == {}
