@@ -170,8 +170,9 @@ def population_rate(cells: int, duration: float, threads: int, model: dict) -> f
 def populations(rows: list, cells: int = 32, duration: float = 2.0) -> None:
     """A phase-averaged population near the wall on one thread, against a single-cell
     run of the same cell (issue 19's per-core target)."""
-    single = single_cell_rate(duration)
-    pop = population_rate(cells, duration, 1, {"population.model": "phase-averaged"})
+    model = {"population.model": "phase-averaged"}
+    single = max(single_cell_rate(duration) for _ in range(2))  # best of two: shared
+    pop = max(population_rate(cells, duration, 1, model) for _ in range(2))  # machines
     rows.append(("msr1-wall + thermal noise, single-cell run", single, "cell-s/s"))
     rows.append((f"population of {cells} near the wall, phase-averaged, 1 thread", pop,
                  "cell-s/s"))
