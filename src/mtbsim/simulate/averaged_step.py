@@ -147,7 +147,7 @@ def _frame_variate(W, w, b, m0, out):
     ``C`` is the first-order change of ``M0 b`` when the whole mobility turns with
     the perturbation of the random finite difference; taking it out leaves the
     estimate's mean and removes its largest variance, that of the fast roll
-    (docs/model.md, "Phase-averaged populations"). Uses ``W.tmp``, ``W.w``, ``W.J``.
+    (docs/model.md, "Phase-averaged cells"). Uses ``W.tmp``, ``W.w``, ``W.J``.
     """
     wr0, wr1, wr2 = w[3], w[4], w[5]
     cross = W.w[0]
