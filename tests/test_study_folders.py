@@ -131,8 +131,10 @@ def test_ctrl_c_on_a_study_is_one_line_and_exit_130(tmp_path):
     """A 30-line KeyboardInterrupt traceback; the terminal sends SIGINT to the whole
     process group (the workers too)."""
     path = tmp_path / "s.toml"
-    path.write_text(STUDY.format(duration=1.0).replace(
-        "[600.0]", str([600.0 + i for i in range(100)])))  # ~50 s on 2 idle workers
+    # 10 s runs: ~0.4 s each, ~20 s for the 100 on 2 idle workers (1 s runs had got so
+    # fast that all 100 were done before the first stored part was seen)
+    path.write_text(STUDY.format(duration=10.0).replace(
+        "[600.0]", str([600.0 + i for i in range(100)])))
     out = tmp_path / "out"
     with subprocess.Popen([sys.executable, "-m", "mtbsim.app.cli.main", "study", str(path),
                            "--out", str(out), "--workers", "2", "--no-progress"],
