@@ -23,9 +23,9 @@ The first five entries are the ``gains`` argument of :func:`cascade_step`.
 """
 
 import numpy as np
-from numba import njit
 
 from mtbsim.control.pid import PID_STATE_SIZE, pid_step
+from mtbsim.physics.jit import njit
 from mtbsim.physics.typing import FloatArray
 
 GAIN_NAMES = (

@@ -28,9 +28,9 @@ so a run is reproducible for a seed.
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
 
 from mtbsim.physics.brownian import normal_deviates
+from mtbsim.physics.jit import njit
 from mtbsim.physics.linalg import wrap_angle
 
 EST_TRUTH = 0

@@ -14,8 +14,8 @@ point, as for a target: a swimmer cannot stop, it circles about the point.
 """
 
 import numpy as np
-from numba import njit
 
+from mtbsim.physics.jit import njit
 from mtbsim.physics.linalg import bracket, wrap_angle
 from mtbsim.physics.typing import FloatArray
 

@@ -26,8 +26,8 @@ State layout (float64 array of length ``PID_STATE_SIZE`` owned by the caller):
 """
 
 import numpy as np
-from numba import njit
 
+from mtbsim.physics.jit import njit
 from mtbsim.physics.typing import FloatArray
 
 PID_STATE_SIZE = 4

@@ -34,8 +34,8 @@ levels are then in {−1, 0, +1} and the voltage is ``level × V_supply``.
 """
 
 import numpy as np
-from numba import njit
 
+from mtbsim.physics.jit import njit
 from mtbsim.physics.typing import FloatArray
 
 TAU_MAX = 100.0

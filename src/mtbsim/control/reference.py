@@ -21,9 +21,9 @@ The plain-Python constructors validate their arguments and return a frozen
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 from numpy.typing import ArrayLike
 
+from mtbsim.physics.jit import njit
 from mtbsim.physics.linalg import bracket
 from mtbsim.physics.typing import FloatArray
 

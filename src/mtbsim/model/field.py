@@ -7,9 +7,9 @@
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
 
 from mtbsim.model.field_params import FieldSource, FixedMagnet, RotatingField, UniformField
+from mtbsim.physics.jit import njit
 from mtbsim.physics.magnet import magnet_field_in_lab
 from mtbsim.physics.typing import FloatArray
 

@@ -10,7 +10,6 @@ from __future__ import annotations
 from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
-from numba import njit
 
 from mtbsim.physics.contact import (
     add_normal_damper,
@@ -23,6 +22,7 @@ from mtbsim.physics.gravity import STANDARD_GRAVITY, net_weight
 from mtbsim.physics.hydro import head_resistance_lab, tail_resistance_lab
 from mtbsim.physics.hydro.calibrated import N_ENTRIES, N_PSI, N_QUANT, calibrated_resistance
 from mtbsim.physics.hydro.rft import tail_midpoints_lab
+from mtbsim.physics.jit import njit
 from mtbsim.physics.linalg import quat_to_matrix, solve_spd
 from mtbsim.physics.magnet import magnetic_wrench
 from mtbsim.physics.typing import FloatArray

@@ -15,7 +15,6 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
 
 from mtbsim.model.swimmer import HYDRO_CALIBRATED, SwimmerConsts
 from mtbsim.physics.contact import (
@@ -31,6 +30,7 @@ from mtbsim.physics.hydro.calibrated import (
     _project_positive_semidefinite,
     body_clearance,
 )
+from mtbsim.physics.jit import njit
 from mtbsim.physics.linalg import cholesky_lower, quat_to_matrix
 from mtbsim.physics.magnet import magnetic_wrench
 from mtbsim.physics.typing import FloatArray

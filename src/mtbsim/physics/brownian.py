@@ -21,8 +21,8 @@ whatever its chunking and no generator state is carried.
 """
 
 import numpy as np
-from numba import njit
 
+from mtbsim.physics.jit import njit
 from mtbsim.physics.linalg import apply_inverse_transpose
 from mtbsim.physics.typing import FloatArray
 

@@ -8,8 +8,8 @@ All torques are about a reference point ``ref`` (the head centre).
 """
 
 import numpy as np
-from numba import njit
 
+from mtbsim.physics.jit import njit
 from mtbsim.physics.typing import FloatArray
 
 

@@ -32,8 +32,8 @@ points along ``+y_lab``.
 """
 
 import numpy as np
-from numba import njit
 
+from mtbsim.physics.jit import njit
 from mtbsim.physics.typing import FloatArray, IntArray
 
 REVOLUTE = 0

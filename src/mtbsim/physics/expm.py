@@ -21,8 +21,8 @@ diagonal similarity first (see ``motor.joint_propagate``).
 """
 
 import numpy as np
-from numba import njit
 
+from mtbsim.physics.jit import njit
 from mtbsim.physics.typing import FloatArray
 
 EXPM_N = 3

@@ -1,6 +1,6 @@
 """Weight and buoyancy of the swimmer's head (paper eq. 6)."""
 
-from numba import njit
+from mtbsim.physics.jit import njit
 
 STANDARD_GRAVITY = 9.80665
 """Standard acceleration of gravity, m/s^2 (CGPM 1901, exact by definition)."""

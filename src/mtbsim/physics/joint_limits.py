@@ -41,9 +41,9 @@ origin of ``sgn`` at the nearest multiple of 2 pi, so the rule is invariant unde
 """
 
 import numpy as np
-from numba import njit
 
 from mtbsim.physics.dh import PRISMATIC, REVOLUTE
+from mtbsim.physics.jit import njit
 from mtbsim.physics.linalg import wrap_angle
 from mtbsim.physics.motor import joint_propagate
 from mtbsim.physics.typing import FloatArray

@@ -5,8 +5,8 @@ hot loops allocate nothing.
 """
 
 import numpy as np
-from numba import njit
 
+from mtbsim.physics.jit import njit
 from mtbsim.physics.typing import FloatArray
 
 

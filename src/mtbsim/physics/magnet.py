@@ -67,9 +67,9 @@ relative permeability of water (``1 - 9e-6``) is neglected (NOTES.md, eq. (5)).
 import math
 
 import numpy as np
-from numba import njit
 from numpy.typing import ArrayLike
 
+from mtbsim.physics.jit import njit
 from mtbsim.physics.typing import FloatArray
 
 MU0 = 1.25663706212e-6

@@ -30,10 +30,10 @@ factor ~30); with the rotor inertia (0.059 kg m^2) it is overdamped.
 """
 
 import numpy as np
-from numba import njit
 
 from mtbsim.physics.dh import PRISMATIC, REVOLUTE
 from mtbsim.physics.expm import expm_affine, expm_work
+from mtbsim.physics.jit import njit
 from mtbsim.physics.typing import FloatArray
 
 

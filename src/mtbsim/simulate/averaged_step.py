@@ -10,7 +10,6 @@ are those of the resolved step (the same seed, streams and counter).
 """
 
 import numpy as np
-from numba import njit
 
 from mtbsim.model.field import FieldSpec, field_at
 from mtbsim.model.swimmer import SwimmerConsts
@@ -25,6 +24,7 @@ from mtbsim.model.swimmer_averaged import (
 )
 from mtbsim.physics.brownian import normal_deviates, rotate_quaternion
 from mtbsim.physics.hydro.averaged import turn_pitched
+from mtbsim.physics.jit import njit
 from mtbsim.physics.linalg import quat_rate
 from mtbsim.physics.typing import FloatArray
 from mtbsim.simulate.thermal import STREAM_RFD, STREAM_THERMAL, NoiseConsts

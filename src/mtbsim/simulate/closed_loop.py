@@ -23,7 +23,6 @@ from __future__ import annotations
 from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
-from numba import njit
 
 from mtbsim.control.cascade import cascade_init, cascade_step
 from mtbsim.control.commands import CTRL_DRIVE, CTRL_MAGNET
@@ -38,6 +37,7 @@ from mtbsim.control.pwm import (
 from mtbsim.control.reference import reference_eval
 from mtbsim.model.swimmer import surface_gap
 from mtbsim.physics.dh import forward_kinematics, ppr_ik_apply
+from mtbsim.physics.jit import njit
 from mtbsim.physics.joint_limits import (
     N_LIMIT_ENERGIES,
     limit_bounds,

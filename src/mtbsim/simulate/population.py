@@ -22,11 +22,11 @@ from concurrent.futures import ThreadPoolExecutor
 from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
-from numba import njit
 
 from mtbsim.model.field import field_at
 from mtbsim.model.swimmer import cell_consts, make_workspace
 from mtbsim.model.swimmer_averaged import alignment_rate, make_mean_work, mean_mobility
+from mtbsim.physics.jit import njit
 from mtbsim.physics.linalg import wrap_angle
 from mtbsim.simulate.averaged_step import MAX_ALIGNMENT_STEP, averaged_kick, averaged_rk4
 from mtbsim.simulate.closed_loop import _magnet_pose

@@ -12,7 +12,6 @@ from __future__ import annotations
 from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
-from numba import njit
 
 from mtbsim.control.estimator import (
     EST_KALMAN,
@@ -31,6 +30,7 @@ from mtbsim.control.guidance import (
     target_heading,
 )
 from mtbsim.model.guidance_params import PathReference, TargetReference, path_polyline
+from mtbsim.physics.jit import njit
 from mtbsim.simulate.orientation import quaternion_from_ypr
 from mtbsim.simulate.swimmer_step import swimmer_rhs
 

@@ -3,11 +3,11 @@
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
 from numpy.typing import ArrayLike
 
 from mtbsim.model.field import FieldSpec
 from mtbsim.model.swimmer import SwimmerConsts, Workspace, surface_gap
+from mtbsim.physics.jit import njit
 from mtbsim.physics.linalg import wrap_angle
 from mtbsim.simulate.swimmer_step import (
     N_STATE,

@@ -5,10 +5,10 @@ quaternion. The tail phase is not a state: ``phi(t) = phi_0 + Omega_tail t``.
 """
 
 import numpy as np
-from numba import njit
 
 from mtbsim.model.field import FieldSpec, field_at
 from mtbsim.model.swimmer import SwimmerConsts, Workspace, swimmer_velocity
+from mtbsim.physics.jit import njit
 from mtbsim.physics.linalg import quat_rate
 from mtbsim.physics.typing import FloatArray
 

@@ -9,7 +9,6 @@ drift ``kT div M`` sampled by a random finite difference (see
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
 
 from mtbsim.model.swimmer import SwimmerConsts, body_gap, make_workspace, swimmer_resistance
 from mtbsim.physics.brownian import (
@@ -18,6 +17,7 @@ from mtbsim.physics.brownian import (
     normal_deviates,
     rotate_quaternion,
 )
+from mtbsim.physics.jit import njit
 from mtbsim.physics.linalg import cholesky_lower, cholesky_solve
 from mtbsim.physics.typing import FloatArray
 

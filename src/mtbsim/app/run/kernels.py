@@ -25,6 +25,7 @@ from pathlib import Path
 from typing import TextIO
 
 from mtbsim import __version__
+from mtbsim.app.run import compile_share
 from mtbsim.model.scenario import Scenario
 
 COMPILE_SECONDS = {"closed-loop": 55, "swimmer": 30}
@@ -190,6 +191,21 @@ def _one_step(scenario: Scenario) -> None:
     _metrics_only(_first_steps(scenario))
 
 
+@contextlib.contextmanager
+def _two_processes(scenarios: Sequence[Scenario]) -> Iterator[None]:
+    """The block compiles with a helper process on the other core
+    (:mod:`mtbsim.app.run.compile_share`), where the machine has one."""
+    if (os.cpu_count() or 1) < 2:
+        yield
+        return
+    with compile_share.shared_compilation(cache_folder()):
+        helper = compile_share.start_helper(scenarios)
+        try:
+            yield
+        finally:
+            compile_share.stop_helper(helper)
+
+
 def ensure_compiled(scenarios: Iterable[Scenario], quiet: bool = False,
                     stream: TextIO | None = None) -> float:
     """Load the kernels of every mode of ``scenarios`` into this process, compiling
@@ -215,7 +231,7 @@ def _ensure_compiled(scenarios, quiet, stream) -> float:
         todo = [m for m in cold if not _marker(m).exists()]  # not compiled meanwhile
         if todo:
             progress = CompileProgress(todo, quiet=quiet, stream=stream)
-            with _counting(progress):
+            with _counting(progress), _two_processes([first[m] for m in todo]):
                 for mode in todo:
                     began, before = time.perf_counter(), progress.done
                     _one_step(first[mode])

@@ -27,7 +27,6 @@ the free-space values, which are exact.
 """
 
 import numpy as np
-from numba import njit
 
 from mtbsim.physics.hydro.calibrated import (
     N_ENTRIES,
@@ -38,6 +37,7 @@ from mtbsim.physics.hydro.calibrated import (
     lower_entries,
     wall_correction,
 )
+from mtbsim.physics.jit import njit
 from mtbsim.physics.typing import FloatArray
 
 N_PHASE = 48

@@ -45,8 +45,8 @@ propulsive force per rad/s ``~ mu b^2``, its torque ``~ mu b^3``).
 """
 
 import numpy as np
-from numba import njit
 
+from mtbsim.physics.jit import njit
 from mtbsim.physics.linalg import bracket
 from mtbsim.physics.typing import FloatArray
 

@@ -25,7 +25,6 @@ diagonal congruence while keeping ``K`` positive definite for a spheroid).
 """
 
 import numpy as np
-from numba import njit
 
 from mtbsim.physics.hydro.spheroid import chwang_wu_coefficients
 from mtbsim.physics.hydro.wall import (
@@ -34,6 +33,7 @@ from mtbsim.physics.hydro.wall import (
     translation_normal_factor,
     translation_parallel_factor,
 )
+from mtbsim.physics.jit import njit
 from mtbsim.physics.typing import FloatArray
 
 

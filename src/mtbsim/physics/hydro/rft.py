@@ -51,8 +51,8 @@ grows like ``n`` ulps: below ``1e-15`` for 40 segments, ``3e-14`` for 2000).
 """
 
 import numpy as np
-from numba import njit
 
+from mtbsim.physics.jit import njit
 from mtbsim.physics.typing import FloatArray
 
 GRAY_HANCOCK = 0

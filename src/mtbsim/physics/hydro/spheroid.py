@@ -25,8 +25,8 @@ Below ``e = SERIES_ECCENTRICITY`` the series (``SERIES_TERMS`` terms, truncation
 """
 
 import numpy as np
-from numba import njit
 
+from mtbsim.physics.jit import njit
 from mtbsim.physics.typing import FloatArray
 
 SERIES_ECCENTRICITY = 0.1

@@ -52,8 +52,8 @@ exerts on the fluid, about a given reference point, lab frame; SI units.
 """
 
 import numpy as np
-from numba import njit
 
+from mtbsim.physics.jit import njit
 from mtbsim.physics.typing import FloatArray
 
 EPS_SURFACE = 1.0

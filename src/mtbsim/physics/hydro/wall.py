@@ -48,8 +48,8 @@ status checks and numba can drop its reference counting.
 """
 
 import numpy as np
-from numba import njit
 
+from mtbsim.physics.jit import njit
 from mtbsim.physics.typing import FloatArray
 
 MIN_GAP_RATIO = 1e-3
