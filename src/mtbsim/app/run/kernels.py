@@ -9,9 +9,11 @@ needs them meanwhile waits on the lock and then loads what the first one compile
 process that finds the marker takes no lock. The parent of forked workers calls
 :func:`ensure_compiled` before forking, so the workers inherit the loaded kernels.
 
-While it compiles, the process says so on stderr: one line when the first kernel
-compilation starts, then a bar on a terminal or a line at each quarter of the work
-when stderr is a file, and one line at the end.
+The compiling process uses the machine's second core: a helper process compiles the
+loop's costliest callees meanwhile, and the kernels of any further mode
+(:mod:`mtbsim.app.run.compile_share`). While it compiles, the process says so on
+stderr: one line when the first kernel compilation starts, then a bar on a terminal or
+a line at each quarter of the work when stderr is a file, and one line at the end.
 """
 
 import contextlib
@@ -28,15 +30,15 @@ from mtbsim import __version__
 from mtbsim.app.run import compile_share
 from mtbsim.model.scenario import Scenario
 
-COMPILE_SECONDS = {"closed-loop": 55, "swimmer": 30}
+COMPILE_SECONDS = {"closed-loop": 25, "swimmer": 20}
 """Time to compile the kernels of one mode alone into an empty cache on the idle
-2-core development machine, s (docs/performance.md: the closed loop's measured, the
-swimmer's an estimate); the estimate the notice gives."""
+2-core development machine, with the helper process on the second core, s
+(docs/performance.md: measured 23.5 s and 19.4 s); the estimate the notice gives."""
 
-COMPILATIONS = {"closed-loop": 142, "swimmer": 70}
-"""numba compilations (functions and specialisations) of a cold one-step run of one
-mode alone, counted on numba's compile events (the closed loop's measured, the
-swimmer's an estimate); the scale of the progress."""
+COMPILATIONS = {"closed-loop": 103, "swimmer": 72}
+"""numba compilations (functions and specialisations) that this process makes in a cold
+one-step run of one mode alone, counted on numba's compile events (measured with the
+helper process compiling the rest); the scale of the progress."""
 
 GC_THRESHOLD = (50_000, 20, 100)
 """Python's cyclic garbage collector's thresholds while kernels compile or load: numba's
@@ -44,9 +46,10 @@ compiler allocates millions of short-lived objects beside some 2e5 long-lived on
 at the default first threshold (700) the collections took 14 % of the compilation's
 CPU time (docs/performance.md; peak memory +3 %)."""
 
-FURTHER = (20, 8)
-"""Seconds and compilations that a second mode adds after the first (they share most
-kernels; measured: the swimmer after the closed loop, 22 s at load 8, 8 compilations)."""
+FURTHER = (6, 0)
+"""Seconds and compilations that a second mode adds after the first (the helper
+compiles it meanwhile; measured: the swimmer after the closed loop, 5.7 s waiting for
+and loading the helper's kernels, no compilation)."""
 
 
 def cache_folder() -> Path:
