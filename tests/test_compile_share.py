@@ -73,6 +73,13 @@ def test_a_lock_left_by_a_failed_compilation_is_dropped_with_the_block(tmp_path)
     assert not wrapped._held
 
 
+def test_what_cannot_be_sent_to_the_helper_starts_no_helper():
+    import threading
+
+    assert compile_share.start_helper([threading.Lock()]) is None  # not picklable
+    compile_share.stop_helper(None)
+
+
 PLAN = '''
 import json, sys, mtbsim
 from mtbsim.app.run import kernels

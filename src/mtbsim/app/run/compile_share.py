@@ -120,14 +120,23 @@ def shared_compilation(cache_folder: Path) -> Iterator[None]:
 
 def start_helper(scenarios: Sequence[Scenario]) -> subprocess.Popen | None:
     """Start the helper process for the cold modes of ``scenarios`` (one scenario per
-    mode, in the order the caller compiles them); None where it cannot be started."""
+    mode, in the order the caller compiles them); None where it cannot be started (the
+    caller then compiles everything itself)."""
+    try:
+        payload = pickle.dumps(list(scenarios))
+    except Exception:  # whatever pickle raises: no helper, no harm
+        return None
     try:
         helper = subprocess.Popen([sys.executable, "-m", __name__], stdin=subprocess.PIPE,
                                   stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                                   env=os.environ.copy())
+    except OSError:
+        return None
+    try:
         with helper.stdin:
-            helper.stdin.write(pickle.dumps(list(scenarios)))
-    except (OSError, pickle.PicklingError):
+            helper.stdin.write(payload)
+    except OSError:  # it ended at once
+        stop_helper(helper)
         return None
     return helper
 
