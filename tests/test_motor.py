@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 import scipy.linalg as sla
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 from numba import njit
 
@@ -202,6 +202,7 @@ def test_non_stiff_matches_fine_step_rk4():
 
 
 @given(st.floats(0.01, 0.99), st.sampled_from([1e-6, 1e-4, 1e-3]), st.integers(0, 1000))
+@example(0.875, 1e-4, 12)  # the halves' charges cancel 8-fold: 2e-9 of the sum
 @settings(max_examples=40, deadline=None)
 def test_two_half_steps_equal_one_step(frac, dt, seed):
     """Exact flow: propagating dt equals propagating frac dt, then (1 - frac) dt."""
@@ -212,7 +213,8 @@ def test_two_half_steps_equal_one_step(frac, dt, seed):
     x1, r1 = _propagate(x0, V, frac * dt, M, Gt, Gb, R_M, L_M, k, b, qa)
     x2, r2 = _propagate(x1, V, (1 - frac) * dt, M, Gt, Gb, R_M, L_M, k, b, qa)
     assert _energy_error(x2, x, x0, M, L_M, k, dt) < 1e-10
-    assert r1[0] + r2[0] == pytest.approx(r[0], rel=1e-9, abs=1e-15)
+    # rounding is relative to the halves, which may cancel (opposite currents)
+    assert abs(r1[0] + r2[0] - r[0]) <= 1e-9 * (abs(r1[0]) + abs(r2[0])) + 1e-15
 
 
 def test_zero_step_is_identity():
