@@ -84,7 +84,7 @@ def test_two_processes_on_an_empty_cache_compile_once(tmp_path):
           subprocess.Popen([sys.executable, "-c", COUNT], env=env, stdout=subprocess.PIPE,
                            text=True) as b):
         counts = sorted(int(p.communicate(timeout=1200)[0].split()[0]) for p in (a, b))
-    assert counts[0] == 0 and counts[1] > 20
+    assert counts[0] == 0 and counts[1] > 0  # the loop (its helper compiles the rest)
     marker = json.loads(next(tmp_path.glob("mtbsim-*-swimmer-*.ready")).read_text())
     assert marker["compilations"] == counts[1]
 

@@ -66,46 +66,83 @@ def test_a_lock_left_by_a_failed_compilation_is_dropped_with_the_block(tmp_path)
     from mtbsim.simulate import swimmer_step as step
 
     with compile_share.shared_compilation(tmp_path):
-        wrapped = step.rk4_finish._cache
+        wrapped = step.rk4_stages._cache
         assert isinstance(wrapped, compile_share._SharedCache)
         wrapped._held["key"] = open(tmp_path / "key", "a")
-    assert not isinstance(step.rk4_finish._cache, compile_share._SharedCache)
+    assert not isinstance(step.rk4_stages._cache, compile_share._SharedCache)
     assert not wrapped._held
 
 
-def test_what_cannot_be_sent_to_the_helper_starts_no_helper():
-    import threading
+HELPER = '''
+import os, sys, threading, time
+from mtbsim.app.run import compile_share
+def work(scenarios):  # the helper's work, here: say it ran, then never end
+    print("from the helper", flush=True)
+    os.write(int(sys.argv[1]), str(len(scenarios)).encode())
+    time.sleep(600)
+compile_share.compile_callees = work
+read, write = os.pipe()
+sys.argv.append(str(write))
+helper = compile_share.start_helper(["a", "b"])
+print("ran", os.read(read, 10).decode(), flush=True)
+compile_share.stop_helper(helper)  # ends it: no wait for the sleep
+try:
+    os.waitpid(helper, 0)
+except ChildProcessError:
+    print("reaped")
+stop = threading.Event()
+other = threading.Thread(target=stop.wait)
+other.start()
+print("beside a thread", compile_share.start_helper(["a"]))
+stop.set()
+'''
 
-    assert compile_share.start_helper([threading.Lock()]) is None  # not picklable
-    compile_share.stop_helper(None)
+
+def test_the_helper_is_forked_silent_and_ended_and_never_beside_a_thread():
+    start = time.perf_counter()
+    out = subprocess.run([sys.executable, "-c", HELPER], capture_output=True, text=True,
+                         timeout=60, check=True).stdout.split("\n")
+    assert out[:3] == ["ran 2", "reaped", "beside a thread None"]
+    assert time.perf_counter() - start < 30  # the sleeping helper was ended
 
 
 PLAN = '''
 import json, sys, mtbsim
-from mtbsim.app.run import kernels
-from mtbsim.app.run.compile_share import argument_types
+from mtbsim.app.run import compile_share, kernels
 from mtbsim.model.field import make_field_spec
-from mtbsim.simulate.callees import loop_callees
-from mtbsim.simulate.system import swimmer_consts
+from mtbsim.simulate.callees import control_callees, loop_callees
+from mtbsim.simulate.system import compile_system, swimmer_consts
 scenario = mtbsim.load_scenario(sys.argv[1])
 kernels.ensure_compiled([scenario], quiet=True)
 calls = loop_callees(scenario.mode, swimmer_consts(scenario),
                      make_field_spec(scenario.field))
-print(json.dumps({kernel.__name__: [[str(a) for a in sig] for sig in kernel.signatures]
-                  + [[str(a) for a in argument_types(args)]] for kernel, args in calls}))
+if scenario.mode == "closed-loop":
+    calls += control_callees(compile_system(scenario))
+name = lambda kernel: kernel.py_func.__module__ + "." + kernel.py_func.__qualname__
+print(json.dumps({
+    "planned": [[name(k), [str(a) for a in compile_share.argument_types(args)]]
+                for k, args in calls],
+    "compiled": {name(k): [[str(a) for a in sig] for sig in k.signatures]
+                 for k in compile_share._kernels() if k.signatures}}))
 '''
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("preset", ["paper-i", "msr1-wall"])
-def test_the_loops_call_the_helpers_kernels_with_the_helpers_types(tmp_path, preset):
-    """A cold compilation with the helper: each kernel of its plan is loaded by the run
-    loop with the plan's signature, and with no other (a call site that passes other
-    types would compile it twice, one of them for nothing)."""
+def test_a_cold_compilation_compiles_each_kernel_once_with_the_plans_types(tmp_path,
+                                                                          preset):
+    """A cold compilation on two processes: every kernel of the compiling process holds
+    one signature (no kernel compiled twice, for a constant or for a plan's example of
+    other types than the loop's), and each call of the two plans has the types that the
+    loop compiled the kernel for."""
     env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}
-    out = subprocess.run([sys.executable, "-c", PLAN, preset], env=env, check=True,
-                         capture_output=True, text=True, timeout=1200).stdout
-    for name, (*used, planned) in json.loads(out).items():
-        assert used == [planned], name
+    out = json.loads(subprocess.run([sys.executable, "-c", PLAN, preset], env=env,
+                                    check=True, capture_output=True, text=True,
+                                    timeout=1200).stdout)
+    compiled = out["compiled"]
+    assert len(compiled) > 20
+    assert {k: s for k, s in compiled.items() if len(s) > 1} == {}
+    for name, types in out["planned"]:
+        assert compiled.get(name) == [types], name
     marker = json.loads(next(tmp_path.glob("mtbsim-*.ready")).read_text())
-    assert marker["compilations"] > 20  # this process compiled the rest
+    assert marker["compilations"] > 0  # this process compiled the loop

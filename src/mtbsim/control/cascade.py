@@ -86,7 +86,7 @@ CURRENT_REFERENCE = 2 * PID_STATE_SIZE + 1
 """Index of τ_z32 (latest current reference, A) in a cascade state."""
 
 
-@njit(cache=True)
+@njit(entry=True, cache=True)
 def cascade_init() -> FloatArray:
     """New cascade state: both PI stages fresh, references zero.
 

@@ -42,7 +42,7 @@ def path_point(points: FloatArray, arc: FloatArray, s: float, out: FloatArray) -
     out[1] = points[lo, 1] + w * (points[hi, 1] - points[lo, 1])
 
 
-@njit(cache=True, error_model="numpy")
+@njit(entry=True, cache=True, error_model="numpy")
 def path_project(points: FloatArray, arc: FloatArray, x: float, y: float, state: FloatArray,
                  window: float) -> float:
     """Project ``(x, y)`` on the polyline from the current segment forward.

@@ -39,7 +39,7 @@ _INITIALISED = 2
 _DERIVATIVE = 3
 
 
-@njit(cache=True)
+@njit(entry=True, cache=True)
 def pid_init() -> FloatArray:
     """New PID state: zero integral, no previous sample.
 

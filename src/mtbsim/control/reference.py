@@ -49,7 +49,7 @@ def _table_eval(params, t):
     return angles[lo] + w * (angles[hi] - angles[lo])
 
 
-@njit(cache=True)
+@njit(entry=True, cache=True)
 def reference_eval(kind: int, params: FloatArray, t: float) -> float:
     """Heading reference θ_ref(t), rad.
 
@@ -74,7 +74,7 @@ def reference_eval(kind: int, params: FloatArray, t: float) -> float:
     raise ValueError("unknown reference kind")
 
 
-@njit(cache=True)
+@njit(entry=True, cache=True)
 def reference_eval_array(kind: int, params: FloatArray, t: FloatArray, out: FloatArray) -> None:
     """θ_ref at each time of ``t`` (s) into ``out`` (rad), same shape (1-D)."""
     for i in range(t.shape[0]):

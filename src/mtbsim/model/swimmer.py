@@ -149,7 +149,7 @@ def make_workspace(P: SwimmerConsts) -> Workspace:
     )
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(entry=True, cache=True, error_model="numpy", inline="always")
 def swimmer_resistance(r: FloatArray, q: FloatArray, phase: float, P: SwimmerConsts,
                        W: Workspace) -> None:
     """Resistance of the whole cell (head + tail, wall included) into ``W.K``.
@@ -197,7 +197,7 @@ def _resistance(r, q, phase, P, R, K, Kt, prop, points, hydro):
                 K[i, j] += Kt[i, j]
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(entry=True, cache=True, error_model="numpy", inline="always")
 def swimmer_velocity(r: FloatArray, q: FloatArray, phase: float, B: FloatArray, G: FloatArray,
                      P: SwimmerConsts, W: Workspace, h_implicit: float, v: FloatArray) -> int:
     """Rigid-body velocity of the force- and torque-free swimmer (paper eq. 1).

@@ -104,7 +104,7 @@ def _right_multiply_dh(T, alpha, a, d, theta):
         T[i, 3] = a * c + d * r2 + r3
 
 
-@njit(cache=True)
+@njit(entry=True, cache=True)
 def forward_kinematics(table: FloatArray, joint_types: IntArray | tuple[int, ...], q: FloatArray,
                        base: FloatArray, out: FloatArray) -> None:
     """Lab <- tool transform of a serial DH chain.
@@ -192,7 +192,7 @@ def ppr_base(origin: FloatArray) -> FloatArray:
     return T
 
 
-@njit(cache=True)
+@njit(entry=True, cache=True)
 def ppr_ik_coefficients(base: FloatArray, table: FloatArray, out7: FloatArray,
                         work: FloatArray) -> None:
     """Affine inverse-kinematics map of the PPR arm, from the DH forward kinematics.
@@ -208,7 +208,7 @@ def ppr_ik_coefficients(base: FloatArray, table: FloatArray, out7: FloatArray,
     evaluated by ``forward_kinematics``. The tool turns about its vertical z axis with
     ``theta3``; the sign comes from FK at ``theta3 = 0`` and ``pi/2``.
     """
-    types = (PRISMATIC, PRISMATIC, REVOLUTE)
+    types = np.array((PRISMATIC, PRISMATIC, REVOLUTE))  # the loop's type: one compilation
     q = np.zeros(3)
     forward_kinematics(table, types, q, base, work)
     px, py = work[0, 3], work[1, 3]
@@ -231,7 +231,7 @@ def ppr_ik_coefficients(base: FloatArray, table: FloatArray, out7: FloatArray,
     out7[6] = 1.0 if turn > 0.0 else -1.0
 
 
-@njit(cache=True)
+@njit(entry=True, cache=True)
 def ppr_ik_apply(coef: FloatArray, x: float, y: float, yaw: float, out3: FloatArray) -> None:
     """Joint values ``[d1, d2, theta3]`` for a tool position and heading (lab), given
     the map of :func:`ppr_ik_coefficients` (Cramer's rule on the 2x2 system)."""
@@ -244,7 +244,7 @@ def ppr_ik_apply(coef: FloatArray, x: float, y: float, yaw: float, out3: FloatAr
     out3[2] = coef[6] * yaw
 
 
-@njit(cache=True)
+@njit(entry=True, cache=True)
 def ppr_inverse_kinematics(base: FloatArray, table: FloatArray, x: float, y: float, yaw: float,
                            out3: FloatArray, work: FloatArray) -> None:
     """Joint values of the PPR arm for a tool position and heading in the lab.

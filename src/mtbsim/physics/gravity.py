@@ -6,7 +6,7 @@ STANDARD_GRAVITY = 9.80665
 """Standard acceleration of gravity, m/s^2 (CGPM 1901, exact by definition)."""
 
 
-@njit(cache=True)
+@njit(entry=True, cache=True)
 def net_weight(volume: float, rho_body: float, rho_fluid: float, g: float) -> float:
     """Vertical force of weight plus buoyancy, N (negative: sinks).
 

@@ -63,7 +63,7 @@ N_LIMIT_ENERGIES = 5
 energy in, resistive loss, impact loss, work done on the moving bound (J)."""
 
 
-@njit(cache=True)
+@njit(entry=True, cache=True)
 def limit_stiffness_damping(kind: int, E: float, nu: float, kappa: float, mass: float,
                             xi: float) -> tuple[float, float]:
     """Penalty stiffness and damping of a joint limit (paper, text below eq. 12).
@@ -101,7 +101,7 @@ def limit_stiffness_damping(kind: int, E: float, nu: float, kappa: float, mass: 
     return k, 2.0 * xi * np.sqrt(k * mass)
 
 
-@njit(cache=True)
+@njit(entry=True, cache=True)
 def restitution(xi: float, damping_rule: int) -> float:
     """Restitution of the penalty spring-damper of damping ratio ``xi`` at an impact.
 

@@ -10,7 +10,7 @@ from mtbsim.physics.jit import njit
 from mtbsim.physics.typing import FloatArray
 
 
-@njit(cache=True, error_model="numpy")
+@njit(entry=True, cache=True, error_model="numpy")
 def quat_to_matrix(q: FloatArray, out: FloatArray) -> None:
     """Rotation matrix of a unit quaternion ``q = [w, x, y, z]`` (body -> lab).
 

@@ -469,7 +469,7 @@ def magnetic_wrench(m: FloatArray, B: FloatArray, G: FloatArray, F_out: FloatArr
     T_out[2] = m[0] * B[1] - m[1] * B[0]
 
 
-@njit(cache=True)
+@njit(entry=True, cache=True)
 def _cuboid_loop(points, dimension, magnetization, B, G):
     """Evaluate ``cuboid_field_gradient_at`` at each row of ``points``."""
     for n in range(points.shape[0]):

@@ -48,7 +48,7 @@ def back_emf_constant(speed_constant: float) -> float:
     return 60.0 / (2.0 * np.pi * speed_constant)
 
 
-@njit(cache=True)
+@njit(entry=True, cache=True)
 def joint_gains(kind: int, K_t: float, K_b: float, r: float, kappa: float) -> tuple[float, float]:
     """Joint-side motor gains ``(G_t, G_b)`` through gear and screw (NOTES.md, eq. 8 fix).
 
@@ -80,7 +80,7 @@ def joint_gains(kind: int, K_t: float, K_b: float, r: float, kappa: float) -> tu
     raise ValueError("joint kind must be REVOLUTE (0) or PRISMATIC (1)")
 
 
-@njit(cache=True)
+@njit(entry=True, cache=True)
 def joint_inertia(kind: int, link_inertia: float, J_rotor: float, r: float, kappa: float) -> float:
     """Effective joint inertia ``M_eff``, kg (prismatic) or kg m^2 (revolute).
 
@@ -96,7 +96,7 @@ def joint_inertia(kind: int, link_inertia: float, J_rotor: float, r: float, kapp
     raise ValueError("joint kind must be REVOLUTE (0) or PRISMATIC (1)")
 
 
-@njit(cache=True)
+@njit(entry=True, cache=True)
 def ppr_mass_diagonal(m1: float, m2: float, m3: float, I3z: float) -> tuple[float, float, float]:
     """Diagonal ``(D11, D22, D33) = (m1 + m2 + m3, m2 + m3, I3z)`` of the PPR mass matrix.
 
@@ -228,7 +228,7 @@ def step_energies(V: float, dt: float, M_eff: float, G_t: float, G_b: float, R: 
     return charge, energy_in, energy_in - d_stored
 
 
-@njit(cache=True)
+@njit(entry=True, cache=True)
 def joint_step_map(dt: float, M_eff: float, G_t: float, G_b: float, R: float, L: float,
                    k_lim: float, b_lim: float, Phi: FloatArray, g: FloatArray,
                    work: FloatArray) -> None:

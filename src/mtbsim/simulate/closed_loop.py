@@ -57,8 +57,7 @@ from mtbsim.simulate.rig import (
 from mtbsim.simulate.swimmer_step import (
     N_STATE,
     body_yaw,
-    rk4_finish,
-    swimmer_rhs,
+    rk4_stages,
     yaw_rate,
 )
 from mtbsim.simulate.thermal import thermal_kick
@@ -81,7 +80,7 @@ limits; [29:32] stored joint energy at the start, [32:35] at the end; [35:38] mi
 max and final wall gap (per swimmer step)."""
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(entry=True, cache=True, error_model="numpy", inline="always")
 def _magnet_pose(A, q, T, centre, R_mag):
     """Magnet centre and orientation (magnet frame -> lab) for joint values ``q``."""
     _magnet_pose_of(A.table, A.types, A.base, A.R_mount, q, T, centre, R_mag)
@@ -271,7 +270,7 @@ def _accumulate(acc, ex, ey, eth):
     acc[6] += 1.0
 
 
-@njit(cache=True, error_model="numpy", nogil=True)
+@njit(entry=True, cache=True, error_model="numpy", nogil=True)
 def advance(S: LoopState, n_steps: int, every: int, H: float, m: int, phase0: float,
             spec: FieldSpec, spec_end: FieldSpec, P: SwimmerConsts, W: Workspace,
             A: ArmConsts, N: NoiseConsts, NW: NoiseWork, R: Rig, RS: RigState, out: tuple,
@@ -340,7 +339,8 @@ def advance(S: LoopState, n_steps: int, every: int, H: float, m: int, phase0: fl
         for i in range(3):
             q_start[i] = joints[i, 0]
         _magnet_pose_of(table, types, base, R_mount, q_start, T, spec.centre, spec.R_mag)
-        n_contact = swimmer_rhs(t0, y, phase0, spec, P, W, B, G, H, v, k4[0])
+        n_contact = rk4_stages(t0, y, H, phase0, spec, spec_end, P, W, B, G, v, k4, ytmp, 0,
+                               0)
         gap = surface_gap(P, W) if P.wall else np.inf
         have_chol = False
         if N.enabled:  # the step's start configuration for the thermal increment
@@ -429,7 +429,7 @@ def advance(S: LoopState, n_steps: int, every: int, H: float, m: int, phase0: fl
         _magnet_pose_of(table, types, base, R_mount, q_mid, T, spec_end.centre,
                         spec_end.R_mag)
         previous = body_yaw(y[3:7])
-        rk4_finish(t0, y, H, phase0, spec, spec_end, P, W, B, G, v, k4, ytmp)
+        rk4_stages(t0, y, H, phase0, spec, spec_end, P, W, B, G, v, k4, ytmp, 1, 3)
         if N.enabled:
             thermal_kick(y, H, step, phase0 + P.tail_rate * t0, P, N, NW, have_chol)
         S.yaw[0] = yaw + wrap_angle(body_yaw(y[3:7]) - previous)

@@ -1,15 +1,15 @@
 """Many independent cells under one field: the population stepper.
 
-The cells do not interact (docs/model.md, "Populations"), so each is advanced on its
-own by the same compiled step as a single cell (``swimmer_step.rk4_step`` /
-``rk4_finish``, ``thermal.thermal_kick``), with its own constants
-(:func:`~mtbsim.model.swimmer.cell_consts`) and its own noise seed. The field is
-shared: a fixed source (``FieldSpec``), or the magnet on the arm moving along a
-recorded joint trajectory (closed loop: the controllers follow one cell, see
+The cells do not interact (docs/model.md, "Populations"), so each is advanced on its own
+by the same compiled step as a single cell (``swimmer_step.rk4_stages``,
+``thermal.thermal_kick``), with its own constants
+(:func:`~mtbsim.model.swimmer.cell_consts`) and its own noise seed. The field is shared:
+a fixed source (``FieldSpec``), or the magnet on the arm moving along a recorded joint
+trajectory (closed loop: the controllers follow one cell, see
 :func:`closed_loop_joints`; the others swim under the magnet it steers). The kernel
-releases the GIL, and :func:`run_population` steps chunks of cells on threads of
-one process: a cell's track depends on its own inputs only, so the result is the same
-bit for bit for any number of threads.
+releases the GIL, and :func:`run_population` steps chunks of cells on threads of one
+process: a cell's track depends on its own inputs only, so the result is the same bit
+for bit for any number of threads.
 
 State of one cell: ``y = [r, q]`` (7,) and its unwrapped yaw; outputs per row: head
 centre (m), body axis in the lab (unit vector) and unwrapped yaw (rad).
@@ -33,8 +33,7 @@ from mtbsim.simulate.closed_loop import _magnet_pose
 from mtbsim.simulate.swimmer_step import (
     N_STATE,
     body_yaw,
-    rk4_finish,
-    swimmer_rhs,
+    rk4_stages,
 )
 from mtbsim.simulate.thermal import NoiseConsts, NoiseWork, thermal_kick
 
@@ -84,7 +83,7 @@ def _record(row, y, yaw, pos, axis, yaws):
     yaws[row] = yaw
 
 
-@njit(cache=True, error_model="numpy", nogil=True)
+@njit(entry=True, cache=True, error_model="numpy", nogil=True)
 def advance_cell(y: FloatArray, yaw: float, first: int, n_steps: int, every: int, dt: float,
                  phase0: float, spec: FieldSpec, spec_end: FieldSpec, A: ArmConsts | None,
                  joints: FloatArray, P: SwimmerConsts, W: Workspace, N: NoiseConsts,
@@ -117,7 +116,8 @@ def advance_cell(y: FloatArray, yaw: float, first: int, n_steps: int, every: int
                 NW.yt[i] = y[i]
         if A is not None:
             _magnet_pose(A, joints[local], T, spec.centre, spec.R_mag)
-        n_contact = swimmer_rhs(t0, y, phase0, spec, P, W, B, G, dt, v, k4[0])
+        n_contact = rk4_stages(t0, y, dt, phase0, spec, spec_end, P, W, B, G, v, k4, ytmp, 0,
+                               0)
         # without contact the first stage's factor is the thermal increment's (as in
         # the closed loop); with contact its dampers differ, and it is recomputed
         have_chol = N.enabled and n_contact == 0
@@ -130,9 +130,9 @@ def advance_cell(y: FloatArray, yaw: float, first: int, n_steps: int, every: int
                 q_mid[i] = 0.5 * (joints[local, i] + joints[local + 1, i])
             _magnet_pose(A, q_mid, T, spec.centre, spec.R_mag)
             _magnet_pose(A, joints[local + 1], T, spec_end.centre, spec_end.R_mag)
-            rk4_finish(t0, y, dt, phase0, spec, spec_end, P, W, B, G, v, k4, ytmp)
+            rk4_stages(t0, y, dt, phase0, spec, spec_end, P, W, B, G, v, k4, ytmp, 1, 3)
         else:
-            rk4_finish(t0, y, dt, phase0, spec, spec, P, W, B, G, v, k4, ytmp)
+            rk4_stages(t0, y, dt, phase0, spec, spec, P, W, B, G, v, k4, ytmp, 1, 3)
         if N.enabled:
             thermal_kick(y, dt, step, phase0 + P.tail_rate * t0, P, N, NW, have_chol)
         yaw += wrap_angle(body_yaw(y[3:7]) - previous)
@@ -148,7 +148,7 @@ class Averaged(NamedTuple):
     steps: int
 
 
-@njit(cache=True, error_model="numpy", nogil=True)
+@njit(entry=True, cache=True, error_model="numpy", nogil=True)
 def advance_cell_averaged(y: FloatArray, yaw: float, first: int, n_steps: int, every: int,
                           steps: int, dt: float, spec: FieldSpec, spec_mid: FieldSpec,
                           spec_end: FieldSpec, A: ArmConsts | None, joints: FloatArray,

@@ -168,7 +168,7 @@ def rig_pose(R: Rig, S: RigState, n: int, x: float, y: float, yaw: float,
         S.pose[0], S.pose[1], S.pose[2] = x, y, yaw
 
 
-@njit(cache=True, error_model="numpy")
+@njit(entry=True, cache=True, error_model="numpy")
 def rig_heading(R: Rig, S: RigState, x: float, y: float, yaw: float) -> float:
     """Guidance heading reference (rad) from the pose the controllers read."""
     if R.guide == GUIDE_PATH:

@@ -12,7 +12,7 @@ from mtbsim.physics.linalg import wrap_angle
 from mtbsim.simulate.swimmer_step import (
     N_STATE,
     body_yaw,
-    rk4_step,
+    rk4_stages,
     swimmer_rhs,
 )
 from mtbsim.simulate.thermal import NoiseConsts, NoiseWork, thermal_kick
@@ -50,7 +50,7 @@ def _record(row, t, S, phase0, spec, P, W, B, G, v, dy, out):
     contacts[row] = n
 
 
-@njit(cache=True)
+@njit(entry=True, cache=True)
 def advance(S: SwimmerState, n_steps: int, every: int, dt: float, phase0: float,
             spec: FieldSpec, P: SwimmerConsts, W: Workspace, N: NoiseConsts, NW: NoiseWork,
             out: tuple[np.ndarray, ...]) -> tuple[int, bool]:
@@ -80,7 +80,7 @@ def advance(S: SwimmerState, n_steps: int, every: int, dt: float, phase0: float,
         if N.enabled:
             for i in range(N_STATE):
                 NW.yt[i] = y[i]
-        rk4_step(step * dt, y, dt, phase0, spec, P, W, B, G, v, k, ytmp)
+        rk4_stages(step * dt, y, dt, phase0, spec, spec, P, W, B, G, v, k, ytmp, 0, 3)
         if N.enabled:
             thermal_kick(y, dt, step, phase0 + P.tail_rate * (step * dt), P, N, NW, False)
         S.yaw[0] += wrap_angle(body_yaw(y[3:7]) - previous)

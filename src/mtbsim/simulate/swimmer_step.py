@@ -15,7 +15,7 @@ from mtbsim.physics.typing import FloatArray
 N_STATE = 7
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(entry=True, cache=True, error_model="numpy", inline="always")
 def swimmer_rhs(t: float, y: FloatArray, phase0: float, spec: FieldSpec, P: SwimmerConsts,
                 W: Workspace, B: FloatArray, G: FloatArray, h_implicit: float, v: FloatArray,
                 dy: FloatArray) -> int:
@@ -34,40 +34,41 @@ def swimmer_rhs(t: float, y: FloatArray, phase0: float, spec: FieldSpec, P: Swim
 
 
 @njit(cache=True, error_model="numpy")
-def rk4_step(t: float, y: FloatArray, dt: float, phase0: float, spec: FieldSpec,
-             P: SwimmerConsts, W: Workspace, B: FloatArray, G: FloatArray, v: FloatArray,
-             k: FloatArray, ytmp: FloatArray) -> None:
-    """Advance ``y`` in place by one RK4 step of length ``dt`` (s).
-
-    ``k`` (4, 7) and ``ytmp`` (7,) are scratch. The quaternion is renormalised.
-    The contact springs are treated linearly implicitly with step ``dt``.
-    """
-    swimmer_rhs(t, y, phase0, spec, P, W, B, G, dt, v, k[0])
-    rk4_finish(t, y, dt, phase0, spec, spec, P, W, B, G, v, k, ytmp)
-
-
-@njit(cache=True, error_model="numpy")
-def rk4_finish(t: float, y: FloatArray, dt: float, phase0: float, spec_mid: FieldSpec,
+def rk4_stages(t: float, y: FloatArray, dt: float, phase0: float, spec: FieldSpec,
                spec_end: FieldSpec, P: SwimmerConsts, W: Workspace, B: FloatArray,
-               G: FloatArray, v: FloatArray, k: FloatArray, ytmp: FloatArray) -> None:
-    """Stages 2-4 of classical RK4 and the update, given ``k[0] = f(t, y)``.
+               G: FloatArray, v: FloatArray, k: FloatArray, ytmp: FloatArray, first: int,
+               last: int) -> int:
+    """Stages ``first`` .. ``last`` (0-3) of a classical RK4 step of length ``dt`` (s),
+    starting at ``(t, y)``, into ``k`` (4, 7); after stage 3, ``y`` is advanced in place
+    and its quaternion renormalised. Returns the wall contact points of the last stage.
 
-    The field source may differ between the stages (the magnet moves): stages 2 and 3
-    use ``spec_mid`` (its pose at ``t + dt/2``), stage 4 uses ``spec_end``.
+    A caller that moves the field source between the stages calls stage 0 alone, then
+    stages 1-3: stages 0-2 use ``spec`` (stage 0 its pose at ``t``, stages 1 and 2 at
+    ``t + dt/2``), stage 3 ``spec_end``. ``ytmp`` (7,) is scratch. The contact springs
+    are treated linearly implicitly with step ``dt``. One loop over the stages, so that
+    the evaluation is compiled once.
     """
     n = y.shape[0]
-    # one loop over the stages, so that the evaluation is compiled once, not thrice
-    for stage in range(1, 4):
-        c = 0.5 if stage < 3 else 1.0
+    contacts = 0
+    for stage in range(first, last + 1):
+        c = 0.0
+        if stage == 0:
+            for i in range(n):
+                ytmp[i] = y[i]
+        else:
+            c = 0.5 if stage < 3 else 1.0
+            for i in range(n):
+                ytmp[i] = y[i] + c * dt * k[stage - 1, i]
+        source = spec if stage < 3 else spec_end
+        contacts = swimmer_rhs(t + c * dt, ytmp, phase0, source, P, W, B, G, dt, v,
+                               k[stage])
+    if last == 3:
         for i in range(n):
-            ytmp[i] = y[i] + c * dt * k[stage - 1, i]
-        spec = spec_mid if stage < 3 else spec_end
-        swimmer_rhs(t + c * dt, ytmp, phase0, spec, P, W, B, G, dt, v, k[stage])
-    for i in range(n):
-        y[i] += dt / 6.0 * (k[0, i] + 2.0 * k[1, i] + 2.0 * k[2, i] + k[3, i])
-    s = np.sqrt(y[3] ** 2 + y[4] ** 2 + y[5] ** 2 + y[6] ** 2)
-    for i in range(3, 7):
-        y[i] /= s
+            y[i] += dt / 6.0 * (k[0, i] + 2.0 * k[1, i] + 2.0 * k[2, i] + k[3, i])
+        s = np.sqrt(y[3] ** 2 + y[4] ** 2 + y[5] ** 2 + y[6] ** 2)
+        for i in range(3, 7):
+            y[i] /= s
+    return contacts
 
 
 @njit(cache=True, error_model="numpy")
@@ -86,7 +87,7 @@ def yaw_rate(q: FloatArray, omega: FloatArray) -> float:
     return (ex * dey - ey * dex) / (ex * ex + ey * ey)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(entry=True, cache=True, error_model="numpy")
 def body_yaw(q: FloatArray) -> float:
     """Yaw of the body axis (body +x) in the lab, rad in (-pi, pi]."""
     w, x, y, z = q[0], q[1], q[2], q[3]

@@ -2,13 +2,16 @@
 
 numba compiles a run loop and everything below it in one process, one function after
 the other. While :func:`mtbsim.app.run.kernels.ensure_compiled` compiles the loop, it
-starts a helper process (:func:`start_helper`) that compiles the loop's costliest
-callees (:func:`mtbsim.simulate.callees.loop_callees`) from example arguments, the
-ones the loop reaches last first, then the kernels of any further mode. Both
-processes run under :func:`shared_compilation`: a kernel that one of them is about to
-compile is locked (a file per function and signature), so that the other waits for it
-and loads it from numba's cache instead of compiling it again. The compiled code is
-the same; only who compiles it changes.
+forks a helper process (:func:`start_helper`) and the two share the work, each from
+example arguments of the loop's types (:mod:`mtbsim.simulate.callees`): the helper
+compiles the swimmer's evaluation and the thermal increment, then the kernels of any
+further mode; the compiling process builds the system (which compiles the arm's
+kernels) and compiles the closed loop's other callees (:func:`compile_control_part`),
+then the loop itself, from what the two left in numba's cache. Both processes run
+under :func:`shared_compilation`: a kernel that one of them is about to compile is
+locked (a file per function and signature), so that the other waits for it and loads
+it from numba's cache instead of compiling it again. The compiled code is the same;
+only who compiles it changes.
 
 The locks are held on numba's per-function cache (``Dispatcher._cache``: its
 ``load_overload`` and ``save_overload``), wrapped for the block and restored after it.
@@ -20,9 +23,9 @@ import contextlib
 import fcntl
 import hashlib
 import os
-import pickle
-import subprocess
+import signal
 import sys
+import threading
 from collections.abc import Iterator, Sequence
 from pathlib import Path
 
@@ -118,49 +121,70 @@ def shared_compilation(cache_folder: Path) -> Iterator[None]:
             kernel._cache = kernel._cache._inner
 
 
-def start_helper(scenarios: Sequence[Scenario]) -> subprocess.Popen | None:
-    """Start the helper process for the cold modes of ``scenarios`` (one scenario per
-    mode, in the order the caller compiles them); None where it cannot be started (the
-    caller then compiles everything itself)."""
-    try:
-        payload = pickle.dumps(list(scenarios))
-    except Exception:  # whatever pickle raises: no helper, no harm
+def start_helper(scenarios: Sequence[Scenario]) -> int | None:
+    """Fork the helper process for the cold modes of ``scenarios`` (one scenario per
+    mode, in the order the caller compiles them); its process id, or None where it is
+    not started (the caller then compiles everything itself).
+
+    A fork, not a new interpreter: the helper starts at once with numba and mtbsim
+    imported, and inside the caller's :func:`shared_compilation`. It is not started
+    where the caller runs other threads (a thread that holds a lock at the fork would
+    hold it for ever in the helper) or where the system has no ``fork``.
+    """
+    if not hasattr(os, "fork") or threading.active_count() > 1:
         return None
-    try:
-        helper = subprocess.Popen([sys.executable, "-m", __name__], stdin=subprocess.PIPE,
-                                  stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                                  env=os.environ.copy())
-    except OSError:
-        return None
-    try:
-        with helper.stdin:
-            helper.stdin.write(payload)
-    except OSError:  # it ended at once
-        stop_helper(helper)
-        return None
-    return helper
+    from numba.core.compiler_lock import global_compiler_lock
+
+    with global_compiler_lock:  # no compilation of this process is under way
+        pid = os.fork()
+    if pid:
+        return pid
+    status = 1
+    try:  # the helper: silent (the caller reports), and it never returns
+        quiet = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(quiet, 1)
+        os.dup2(quiet, 2)
+        compile_callees(scenarios)
+        status = 0
+    finally:
+        os._exit(status)
 
 
-def stop_helper(helper: subprocess.Popen | None) -> None:
-    """End the helper: what it still compiles the caller has not needed."""
+def stop_helper(helper: int | None) -> None:
+    """End the helper: what it still compiles the caller has not needed. (numba writes
+    each cache entry whole, and a lock dies with its process.)"""
     if helper is None:
         return
-    if helper.poll() is None:
-        helper.terminate()
-    helper.wait()
+    with contextlib.suppress(ProcessLookupError):
+        os.kill(helper, signal.SIGKILL)
+    os.waitpid(helper, 0)
 
 
 def argument_types(args: Sequence) -> tuple:
-    """numba's types of example arguments (an argument already a numba type is kept:
-    a literal)."""
+    """numba's types of example arguments."""
     import numba
 
-    return tuple(a if isinstance(a, numba.types.Type) else numba.typeof(a) for a in args)
+    return tuple(numba.typeof(a) for a in args)
+
+
+def compile_control_part(scenario: Scenario) -> None:
+    """The compiling process's part before a closed loop: building the system compiles
+    the arm's kernels, then the loop's callees besides the swimmer are compiled
+    (:func:`mtbsim.simulate.callees.control_callees`) while the helper compiles the
+    swimmer's."""
+    from mtbsim.app.run.metrics import _first_steps
+    from mtbsim.simulate.callees import control_callees
+    from mtbsim.simulate.system import compile_system
+
+    if scenario.mode == "closed-loop":
+        for kernel, args in control_callees(compile_system(_first_steps(scenario))):
+            kernel.compile(argument_types(args))
 
 
 def compile_callees(scenarios: Sequence[Scenario]) -> None:
-    """The helper's work: the first mode's costliest callees, then the further modes'
-    kernels whole."""
+    """The helper's work: the first mode's swimmer part
+    (:func:`mtbsim.simulate.callees.loop_callees`), then the further modes' kernels
+    whole."""
     from mtbsim.app.run.metrics import _first_steps, _metrics_only
     from mtbsim.model.field import make_field_spec
     from mtbsim.simulate.callees import loop_callees
@@ -172,15 +196,3 @@ def compile_callees(scenarios: Sequence[Scenario]) -> None:
         kernel.compile(argument_types(args))
     for scenario in further:
         _metrics_only(_first_steps(scenario))
-
-
-def main() -> None:
-    """``python -m mtbsim.app.run.compile_share``: the helper, scenarios pickled on
-    stdin (from :func:`start_helper`)."""
-    scenarios = pickle.loads(sys.stdin.buffer.read())
-    with shared_compilation(Path(os.environ["NUMBA_CACHE_DIR"])):
-        compile_callees(scenarios)
-
-
-if __name__ == "__main__":
-    main()

@@ -237,6 +237,7 @@ def _ensure_compiled(scenarios, quiet, stream) -> float:
             with _counting(progress), _two_processes([first[m] for m in todo]):
                 for mode in todo:
                     began, before = time.perf_counter(), progress.done
+                    compile_share.compile_control_part(first[mode])
                     _one_step(first[mode])
                     _marker(mode).write_text(json.dumps(
                         {"compile_s": round(time.perf_counter() - began, 2),

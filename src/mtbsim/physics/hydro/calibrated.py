@@ -71,7 +71,7 @@ where the lowest point passes from the head to the flagellum are added per geome
 (:func:`pitch_nodes`), since the values have a kink there."""
 
 
-@njit(cache=True)
+@njit(entry=True, cache=True)
 def lowest_offset(st: float, ct: float, a: float, b: float, r_env: float, tail_end: float) -> float:
     """Depth, m, of the body's lowest point below the head centre at pitch ``asin st``.
 
@@ -93,7 +93,7 @@ def body_clearance(height: float, st: float, ct: float, a: float, b: float, r_en
     return height - lowest_offset(st, ct, a, b, r_env, tail_end)
 
 
-@njit(cache=True)
+@njit(entry=True, cache=True)
 def body_clearances(heights: FloatArray, st: FloatArray, ct: FloatArray, a: float, b: float,
                     r_env: float, tail_end: float, out: FloatArray) -> None:
     """:func:`body_clearance` of many poses into ``out`` (arrays of the same length)."""

@@ -84,7 +84,7 @@ _GL4_W = np.array([0.3478548451374538, 0.6521451548625461,
                    0.6521451548625461, 0.3478548451374538])
 
 
-@njit(cache=True)
+@njit(entry=True, cache=True)
 def line_epsilon(filament_radius: float) -> float:
     """Regularization ``eps = sqrt(e) a_f``, m, of a centreline of blobs.
 
@@ -321,7 +321,7 @@ def spheroid_surface(
     return body @ R.T + centre, EPS_SURFACE * np.sqrt(area), normal @ R.T, area
 
 
-@njit(cache=True)
+@njit(entry=True, cache=True)
 def helix_nodes(phase: float, helix_radius: float, pitch: float, length: float, x_attach: float,
                 chirality: float, n_segments: int, out: FloatArray) -> None:
     """Body-frame nodes of the segmented flagellum centreline, ``n_segments + 1``.
@@ -360,7 +360,7 @@ def smoothing_correction(eps: float, n: FloatArray, area: float, viscosity: floa
             A[3 * m + i, 3 * m + j] += c * v
 
 
-@njit(cache=True)
+@njit(entry=True, cache=True)
 def assemble(points: FloatArray, eps_point: FloatArray, normals: FloatArray, areas: FloatArray,
              nodes: FloatArray, eps_line: FloatArray, z_wall: float, wall: bool, viscosity: float,
              A: FloatArray) -> None:
@@ -418,7 +418,7 @@ def assemble(points: FloatArray, eps_point: FloatArray, normals: FloatArray, are
             smoothing_correction(eps_point[m], normals[m], areas[m], viscosity, A, m)
 
 
-@njit(cache=True)
+@njit(entry=True, cache=True)
 def collocation_sites(points: FloatArray, nodes: FloatArray, out: FloatArray) -> FloatArray:
     """Point positions, then segment midpoints, into ``out`` (n, 3), m; returns also the
     weight of each unknown in the total force (1 for a point, the length for a segment)."""
@@ -435,7 +435,7 @@ def collocation_sites(points: FloatArray, nodes: FloatArray, out: FloatArray) ->
     return w
 
 
-@njit(cache=True)
+@njit(entry=True, cache=True)
 def rigid_rhs(sites: FloatArray, ref: FloatArray, rhs: FloatArray) -> None:
     """The six rigid motions about ``ref`` at the sites: column ``c`` of ``rhs`` (3n, >=6)
     is the velocity of unit ``[U; Omega]`` mode ``c`` (m/s per m/s or per rad/s)."""
@@ -456,7 +456,7 @@ def rigid_rhs(sites: FloatArray, ref: FloatArray, rhs: FloatArray) -> None:
         rhs[3 * m + 1, 5] = d[0]
 
 
-@njit(cache=True)
+@njit(entry=True, cache=True)
 def wrenches(sites: FloatArray, weights: FloatArray, ref: FloatArray, forces: FloatArray,
              first: int, last: int, out: FloatArray) -> None:
     """Total ``[F; T]`` about ``ref`` of the unknowns ``first..last-1`` for every column of
