@@ -49,7 +49,7 @@ def _uniform(key, i):
     return (np.float64(z >> np.uint64(11)) + 0.5) * (1.0 / 9007199254740992.0)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def stream_key(seed: int | np.uint64, stream: int, counter: int) -> int:
     """uint64 key of the deviates of ``(seed, stream, counter)`` (all non-negative ints);
     an ``int`` when called from Python."""
@@ -58,7 +58,7 @@ def stream_key(seed: int | np.uint64, stream: int, counter: int) -> int:
     return _mix(k ^ (np.uint64(counter) * _M2))
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def normal_deviates(seed: int | np.uint64, stream: int, counter: int,
                     out: FloatArray) -> None:
     """Fill ``out`` with standard normal deviates of ``(seed, stream, counter)``.

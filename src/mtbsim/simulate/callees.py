@@ -31,7 +31,6 @@ from mtbsim.control.pwm import latched_duty, pwm_segments, pwm_segments_latched,
 from mtbsim.control.reference import reference_eval
 from mtbsim.model.field import FieldSpec
 from mtbsim.model.swimmer import SwimmerConsts, make_workspace
-from mtbsim.physics.brownian import normal_deviates
 from mtbsim.physics.joint_limits import (
     N_LIMIT_ENERGIES,
     limit_bounds,
@@ -80,7 +79,6 @@ def control_callees(system: System) -> Calls:
     en, xt, work = np.zeros(N_LIMIT_ENERGIES), np.zeros(3), np.empty((8, 3, 4))
     x, M, R_m, L_m = S.joints[0], A.M_eff[0], A.resistance, A.inductance
     return [  # in the loop's order; rig.rig_pose's camera (estimator.camera_step):
-            (normal_deviates, (R.C.seed, n, n, RS.cam.dev)),
             (_nearest_branch, (u, u)),
             (_kalman_update, (R.C, RS.cam, n, u, u, u, n)),
             (reference_eval, (A.ref_kind, A.ref_params, t)),

@@ -30,12 +30,13 @@ from mtbsim import __version__
 from mtbsim.app.run import compile_share
 from mtbsim.model.scenario import Scenario
 
-COMPILE_SECONDS = {"closed-loop": 25, "swimmer": 20}
+COMPILE_SECONDS = {"closed-loop": 20, "swimmer": 15}
 """Time to compile the kernels of one mode alone into an empty cache on the idle
 2-core development machine, with the helper process on the second core, s
-(docs/performance.md: measured 23.5 s and 19.4 s); the estimate the notice gives."""
+(docs/performance.md: measured 18.4-18.7 s and 14.3-14.4 s); the estimate the notice
+gives."""
 
-COMPILATIONS = {"closed-loop": 103, "swimmer": 72}
+COMPILATIONS = {"closed-loop": 96, "swimmer": 13}
 """numba compilations (functions and specialisations) that this process makes in a cold
 one-step run of one mode alone, counted on numba's compile events (measured with the
 helper process compiling the rest); the scale of the progress."""
@@ -46,10 +47,10 @@ compiler allocates millions of short-lived objects beside some 2e5 long-lived on
 at the default first threshold (700) the collections took 14 % of the compilation's
 CPU time (docs/performance.md; peak memory +3 %)."""
 
-FURTHER = (6, 0)
+FURTHER = (1, 0)
 """Seconds and compilations that a second mode adds after the first (the helper
-compiles it meanwhile; measured: the swimmer after the closed loop, 5.7 s waiting for
-and loading the helper's kernels, no compilation)."""
+compiles it meanwhile; measured: the swimmer after the closed loop, 0.03 s loading the
+helper's kernels, no compilation)."""
 
 
 def cache_folder() -> Path:
@@ -232,6 +233,9 @@ def _ensure_compiled(scenarios, quiet, stream) -> float:
     start = time.perf_counter()
     with compile_lock():
         todo = [m for m in cold if not _marker(m).exists()]  # not compiled meanwhile
+        # the closed loop first: its compilation includes the swimmer's evaluation, and
+        # the helper compiles the swimmer's own loop meanwhile
+        todo.sort(key=lambda mode: mode != "closed-loop")
         if todo:
             progress = CompileProgress(todo, quiet=quiet, stream=stream)
             with _counting(progress), _two_processes([first[m] for m in todo]):
