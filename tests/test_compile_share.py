@@ -93,16 +93,19 @@ except ChildProcessError:
 stop = threading.Event()
 other = threading.Thread(target=stop.wait)
 other.start()
-print("beside a thread", compile_share.start_helper(["a"]))
+spawned = compile_share.start_helper(["a"])  # a new interpreter, not a fork
+print("beside a thread", type(spawned).__name__, compile_share.start_helper([threading.Lock()]))
+compile_share.stop_helper(spawned)
+print("ended", spawned.returncode is not None)
 stop.set()
 '''
 
 
-def test_the_helper_is_forked_silent_and_ended_and_never_beside_a_thread():
+def test_the_helper_is_forked_silent_and_ended_but_spawned_beside_a_thread():
     start = time.perf_counter()
     out = subprocess.run([sys.executable, "-c", HELPER], capture_output=True, text=True,
                          timeout=60, check=True).stdout.split("\n")
-    assert out[:3] == ["ran 2", "reaped", "beside a thread None"]
+    assert out[:4] == ["ran 2", "reaped", "beside a thread Popen None", "ended True"]
     assert time.perf_counter() - start < 30  # the sleeping helper was ended
 
 
@@ -113,6 +116,9 @@ from mtbsim.model.field import make_field_spec
 from mtbsim.simulate.callees import control_callees, loop_callees
 from mtbsim.simulate.system import compile_system, swimmer_consts
 scenario = mtbsim.load_scenario(sys.argv[1])
+if sys.argv[2] == "spawn":  # a thread: the helper is a new interpreter, not a fork
+    import threading
+    threading.Thread(target=threading.Event().wait, daemon=True).start()
 kernels.ensure_compiled([scenario], quiet=True)
 calls = loop_callees(scenario.mode, swimmer_consts(scenario),
                      make_field_spec(scenario.field))
@@ -123,20 +129,22 @@ print(json.dumps({
     "planned": [[name(k), [str(a) for a in compile_share.argument_types(args)]]
                 for k, args in calls],
     "compiled": {name(k): [[str(a) for a in sig] for sig in k.signatures]
-                 for k in compile_share._kernels() if k.signatures}}))
+                 for k in compile_share._kernels() if k.signatures},
+    "loaded": sum(bool(k.stats.cache_hits) for k in compile_share._kernels())}))
 '''
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("preset", ["paper-i", "msr1-wall"])
+@pytest.mark.parametrize(("preset", "helper"), [("paper-i", "fork"), ("msr1-wall", "fork"),
+                                                ("paper-i", "spawn")])
 def test_a_cold_compilation_compiles_each_kernel_once_with_the_plans_types(tmp_path,
-                                                                          preset):
+                                                                          preset, helper):
     """A cold compilation on two processes: every kernel of the compiling process holds
     one signature (no kernel compiled twice, for a constant or for a plan's example of
     other types than the loop's), and each call of the two plans has the types that the
     loop compiled the kernel for."""
     env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}
-    out = json.loads(subprocess.run([sys.executable, "-c", PLAN, preset], env=env,
+    out = json.loads(subprocess.run([sys.executable, "-c", PLAN, preset, helper], env=env,
                                     check=True, capture_output=True, text=True,
                                     timeout=1200).stdout)
     compiled = out["compiled"]
@@ -144,5 +152,6 @@ def test_a_cold_compilation_compiles_each_kernel_once_with_the_plans_types(tmp_p
     assert {k: s for k, s in compiled.items() if len(s) > 1} == {}
     for name, types in out["planned"]:
         assert compiled.get(name) == [types], name
+    assert out["loaded"] > 10  # from the helper's compilations
     marker = json.loads(next(tmp_path.glob("mtbsim-*.ready")).read_text())
     assert marker["compilations"] > 0  # this process compiled the loop

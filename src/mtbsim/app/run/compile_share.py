@@ -23,7 +23,9 @@ import contextlib
 import fcntl
 import hashlib
 import os
+import pickle
 import signal
+import subprocess
 import sys
 import threading
 from collections.abc import Iterator, Sequence
@@ -121,18 +123,23 @@ def shared_compilation(cache_folder: Path) -> Iterator[None]:
             kernel._cache = kernel._cache._inner
 
 
-def start_helper(scenarios: Sequence[Scenario]) -> int | None:
-    """Fork the helper process for the cold modes of ``scenarios`` (one scenario per
-    mode, in the order the caller compiles them); its process id, or None where it is
-    not started (the caller then compiles everything itself).
+Helper = int | subprocess.Popen
+"""A helper process: the process id of a fork, or a new interpreter."""
 
-    A fork, not a new interpreter: the helper starts at once with numba and mtbsim
-    imported, and inside the caller's :func:`shared_compilation`. It is not started
-    where the caller runs other threads (a thread that holds a lock at the fork would
-    hold it for ever in the helper) or where the system has no ``fork``.
+
+def start_helper(scenarios: Sequence[Scenario]) -> Helper | None:
+    """Start the helper process for the cold modes of ``scenarios`` (one scenario per
+    mode, in the order the caller compiles them); None where it is not started (the
+    caller then compiles everything itself).
+
+    A fork where it is safe: the helper starts at once with numba and mtbsim imported,
+    inside the caller's :func:`shared_compilation`. Where the caller runs other threads
+    (a notebook's kernel, a Dask cluster in the process: a thread that holds a lock at
+    the fork would hold it for ever in the helper), a new interpreter instead
+    (:func:`_spawn`), ~1.5 s later to start.
     """
     if not hasattr(os, "fork") or threading.active_count() > 1:
-        return None
+        return _spawn(scenarios)
     from numba.core.compiler_lock import global_compiler_lock
 
     with global_compiler_lock:  # no compilation of this process is under way
@@ -150,10 +157,35 @@ def start_helper(scenarios: Sequence[Scenario]) -> int | None:
         os._exit(status)
 
 
-def stop_helper(helper: int | None) -> None:
+def _spawn(scenarios: Sequence[Scenario]) -> subprocess.Popen | None:
+    """The helper in a new interpreter (:func:`main`), the scenarios pickled on its
+    stdin; None where they cannot be pickled or it cannot start."""
+    try:
+        payload = pickle.dumps(list(scenarios))
+    except Exception:  # whatever pickle raises: no helper, no harm
+        return None
+    try:
+        helper = subprocess.Popen([sys.executable, "-m", __name__], stdin=subprocess.PIPE,
+                                  stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    except OSError:
+        return None
+    try:
+        with helper.stdin:
+            helper.stdin.write(payload)
+    except OSError:  # it ended at once
+        stop_helper(helper)
+        return None
+    return helper
+
+
+def stop_helper(helper: Helper | None) -> None:
     """End the helper: what it still compiles the caller has not needed. (numba writes
     each cache entry whole, and a lock dies with its process.)"""
     if helper is None:
+        return
+    if isinstance(helper, subprocess.Popen):
+        helper.kill()
+        helper.wait()
         return
     with contextlib.suppress(ProcessLookupError):
         os.kill(helper, signal.SIGKILL)
@@ -196,3 +228,15 @@ def compile_callees(scenarios: Sequence[Scenario]) -> None:
         kernel.compile(argument_types(args))
     for scenario in further:
         _metrics_only(_first_steps(scenario))
+
+
+def main() -> None:
+    """``python -m mtbsim.app.run.compile_share``: the helper in a new interpreter,
+    scenarios pickled on stdin (from :func:`start_helper`)."""
+    scenarios = pickle.loads(sys.stdin.buffer.read())
+    with shared_compilation(Path(os.environ["NUMBA_CACHE_DIR"])):
+        compile_callees(scenarios)
+
+
+if __name__ == "__main__":
+    main()
