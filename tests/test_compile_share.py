@@ -152,6 +152,8 @@ def test_a_cold_compilation_compiles_each_kernel_once_with_the_plans_types(tmp_p
     assert {k: s for k, s in compiled.items() if len(s) > 1} == {}
     for name, types in out["planned"]:
         assert compiled.get(name) == [types], name
-    assert out["loaded"] > 10  # from the helper's compilations
+    # the helper's compilations were loaded (0 without a helper); how many depends on the
+    # machine's speed: 9 on a loaded CI machine, 10-20 here
+    assert out["loaded"] > 0
     marker = json.loads(next(tmp_path.glob("mtbsim-*.ready")).read_text())
     assert marker["compilations"] > 0  # this process compiled the loop

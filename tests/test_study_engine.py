@@ -342,3 +342,31 @@ def test_ecdf_panels_are_titled_in_words_with_display_units(tmp_path, monkeypatc
     (threshold,) = [ln for ln in axes[0].lines[1:]]
     assert threshold.get_xdata()[0] == pytest.approx(2.0)
     assert "below 2 µm" in axes[0].get_legend().get_texts()[0].get_text()
+
+
+def _log_in_worker(message):
+    logging.getLogger("distributed.worker").error(message)
+    time.sleep(0.2)  # the handler has written before the answer goes back
+
+
+def test_an_own_cluster_mutes_its_workers_before_it_closes(monkeypatch, capfd):
+    """Regression (CI, 2026-12-24): after Ctrl-C on a study, a worker whose heartbeat met
+    the closed scheduler logged a 30-line traceback at ERROR on the terminal. The workers
+    of an own cluster are muted on the way out, before the cluster closes."""
+    from mtbsim.app.studies import engine
+
+    mute = engine._mute_workers
+    calls = []
+
+    def recorded(c, **kw):
+        calls.append(c.run(_log_in_worker, "before muting"))
+        mute(c, **kw)
+        c.run(_log_in_worker, "after muting")
+
+    monkeypatch.setattr(engine, "_mute_workers", recorded)
+    with engine.dask_client(workers=1) as c:
+        c.run(_log_in_worker, "a worker's error")
+        assert "a worker's error" in capfd.readouterr().err  # shown while the study runs
+        assert calls == []
+    err = capfd.readouterr().err
+    assert len(calls) == 1 and "before muting" in err and "after muting" not in err

@@ -282,11 +282,42 @@ def dask_client(scheduler: str | None = None, workers: int | None = None,
                                        dashboard_address=":0", silence_logs=logging.ERROR)
             stack.enter_context(cluster)
         c = stack.enter_context(Client(scheduler if scheduler is not None else cluster))
+        if scheduler is None:
+            stack.callback(_mute_workers, c)  # before the client and the cluster close
         try:
             yield c
         except KeyboardInterrupt:
             quiet.silence()
             raise
+
+
+def _mute_shutdown_loggers() -> None:
+    """In a worker process: mute the loggers of :attr:`_QuietShutdown.LOGGERS` for good
+    (the process is about to end)."""
+    import logging
+
+    for name in _QuietShutdown.LOGGERS:
+        logging.getLogger(name).setLevel(logging.CRITICAL + 1)
+
+
+def _mute_workers(client: Client, timeout: float = 5.0) -> None:
+    """Mute the shutdown loggers of the workers of an own cluster before it closes.
+
+    Closing a cluster races the workers' heartbeats: a worker whose heartbeat finds the
+    scheduler's comm closed logs "Failed to communicate with scheduler during heartbeat"
+    with a 30-line traceback, at ERROR, on the terminal's standard error (seen after
+    Ctrl-C on a study). Waits at most ``timeout`` s (a worker in a compiled run holds its
+    interpreter); a worker that is gone or does not answer is left as it is.
+    """
+    import threading
+
+    def run() -> None:
+        with contextlib.suppress(Exception):
+            client.run(_mute_shutdown_loggers, on_error="ignore")
+
+    muting = threading.Thread(target=run, daemon=True)
+    muting.start()
+    muting.join(timeout)
 
 
 class _QuietShutdown:
