@@ -110,12 +110,15 @@ def closed_loop(rows: list) -> float:
     # warm-up: longer than the camera's latency (a shorter run is refused)
     simulate(load_scenario("paper-i", **{"noise.thermal": True, "simulation.duration": 0.1,
                                          "sensing.estimator": "kalman"}))
-    t_rig = np.inf
-    for _ in range(3):  # interleaved with paper-i: a shared machine's load drifts
-        t = min(t, _best(lambda: simulate(sc), repeat=1))
-        t_rig = min(t_rig, _best(lambda: simulate(rig), repeat=1))
+    # interleaved with paper-i, the cost as the median over adjacent pairs: a shared
+    # machine's speed drifts (up to twofold within minutes on the development machine),
+    # and a minimum over more plain runs than rig runs is biased against the rig
+    pairs = [(_best(lambda: simulate(sc), repeat=1), _best(lambda: simulate(rig), repeat=1))
+             for _ in range(5)]
+    t_rig = min(r for _, r in pairs)
     rows.append(("paper-i with thermal noise + Kalman camera (docs/rig.md)", t_rig, "s"))
-    rows.append(("  cost of noise + camera over paper-i", 100.0 * (t_rig / t - 1.0), "%"))
+    cost = float(np.median([r / p for p, r in pairs])) - 1.0
+    rows.append(("  cost of noise + camera over paper-i", 100.0 * cost, "%"))
     return t / sim.duration
 
 

@@ -2,10 +2,17 @@
 penetration of the contact springs (docs/model.md, Contact), over many seeds; and a run
 records how long it spent below the hydrodynamic model's validated clearance."""
 
+import functools
+
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import mtbsim
+from mtbsim.model.swimmer import GAP_BOUND_MARGIN, body_gap, body_gap_bound, make_workspace
+from mtbsim.simulate.orientation import quaternion_from_ypr
+from mtbsim.simulate.system import swimmer_consts
 
 PENETRATION = 0.0
 """Every state after a noisy step is out of the wall (the reflecting boundary)."""
@@ -62,3 +69,30 @@ def test_the_report_shows_the_time_outside_the_validated_range(tmp_path):
     mtbsim.simulate(mtbsim.load_scenario("msr1-wall", **{"simulation.duration": 0.05})).save(
         tmp_path / "ok", figures=False)
     assert "<h2>Validity</h2>" not in write_report(tmp_path / "ok").read_text(encoding="utf-8")
+
+
+@functools.cache
+def _wall_cell():
+    P = swimmer_consts(mtbsim.load_scenario("msr1-wall"))
+    return P, make_workspace(P)
+
+
+@settings(max_examples=300, deadline=None)
+@given(height=st.floats(-1e-6, 9e-6), yaw=st.floats(-np.pi, np.pi),
+       pitch=st.floats(-np.pi / 2, np.pi / 2), roll=st.floats(-np.pi, np.pi),
+       phase=st.floats(0.0, 2 * np.pi), scale=st.floats(0.5, 2.0))
+def test_the_envelope_bound_of_the_gap_holds_and_is_close(height, yaw, pitch, roll, phase,
+                                                          scale):
+    """The thermal kick skips the flagellum's samples where the envelope's bound proves a
+    gap: at any pose (pitched, rolled, touching or inside the wall) the bound is at most
+    the gap, and within the envelope's diameter and a segment of it (the samples are the
+    helix's segment midpoints, on a cylinder of radius R_h inside the envelope)."""
+    P, W = _wall_cell()
+    r = np.array([1e-6, -2e-6, P.z_wall + height])
+    q = scale * quaternion_from_ypr(yaw, pitch, roll)  # the state's norm drifts
+    gap = body_gap(r, q, phase, P, W)
+    bound = body_gap_bound(r, q, P)
+    assert bound <= gap + 1e-20
+    assert gap - bound < 2.0 * P.r_env + P.tail_length / P.n_segments
+    if bound >= GAP_BOUND_MARGIN:
+        assert gap > 0.0

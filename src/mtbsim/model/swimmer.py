@@ -20,7 +20,13 @@ from mtbsim.physics.contact import (
 )
 from mtbsim.physics.gravity import STANDARD_GRAVITY, net_weight
 from mtbsim.physics.hydro import head_resistance_lab, tail_resistance_lab
-from mtbsim.physics.hydro.calibrated import N_ENTRIES, N_PSI, N_QUANT, calibrated_resistance
+from mtbsim.physics.hydro.calibrated import (
+    N_ENTRIES,
+    N_PSI,
+    N_QUANT,
+    body_clearance,
+    calibrated_resistance,
+)
 from mtbsim.physics.hydro.rft import tail_midpoints_lab
 from mtbsim.physics.jit import njit
 from mtbsim.physics.linalg import quat_to_matrix, solve_spd
@@ -155,28 +161,30 @@ def swimmer_resistance(r: FloatArray, q: FloatArray, phase: float, P: SwimmerCon
     """Resistance of the whole cell (head + tail, wall included) into ``W.K``.
 
     ``W.K`` (6, 6) maps ``[U; Omega]`` (lab, about the head centre) to the wrench the
-    body exerts on the fluid, SI; also leaves ``W.R`` (body -> lab), the tail's
-    propulsive wrench ``W.prop`` and its sample points ``W.points`` set. The one
+    body exerts on the fluid, SI; also leaves ``W.R`` (body -> lab) and the tail's
+    propulsive wrench ``W.prop`` set (and, under RFT, the contact springs' sample points
+    ``W.points``, which the calibrated model does not need for the resistance). The one
     assembly used by :func:`swimmer_velocity` and by the thermal noise; with
     ``P.hydro_model == HYDRO_CALIBRATED`` the whole swimmer's resistance and
     propulsion come from the calibration table
     (:func:`~mtbsim.physics.hydro.calibrated.calibrated_resistance`, scaled by ``mu``
     and the tail rate).
     """
-    _resistance(r, q, phase, P, W.R, W.K, W.Kt, W.prop, W.points, W.hydro)
+    _resistance(r, q, phase, P, W.R, W.K, W.Kt, W.prop, W.points, W.hydro, False)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _resistance(r, q, phase, P, R, K, Kt, prop, points, hydro):
+def _resistance(r, q, phase, P, R, K, Kt, prop, points, hydro, with_points):
     """:func:`swimmer_resistance` into the workspace arrays it sets, passed one by one:
     an inlined call binds (and reference-counts) every array of its arguments, and
     ``Workspace`` holds 13."""
     quat_to_matrix(q, R)
     height = r[2] - P.z_wall
     if P.hydro_model == HYDRO_CALIBRATED:
-        # the segment positions for the contact springs
-        tail_midpoints_lab(r, R, phase, P.helix_radius, P.pitch, P.tail_length, P.a,
-                           P.chirality, P.n_segments, points)
+        # the segment positions for the contact springs (not for the resistance alone)
+        if with_points:
+            tail_midpoints_lab(r, R, phase, P.helix_radius, P.pitch, P.tail_length, P.a,
+                               P.chirality, P.n_segments, points)
         calibrated_resistance(P.table, P.free, P.log_gaps, P.pitches, P.a, P.b, P.r_env,
                               P.tail_end, R, height if P.wall else np.inf, phase, hydro,
                               K, prop)
@@ -240,7 +248,7 @@ def swimmer_velocity(r: FloatArray, q: FloatArray, phase: float, B: FloatArray, 
     and the tail rate).
     """
     R = W.R
-    _resistance(r, q, phase, P, R, W.K, W.Kt, W.prop, W.points, W.hydro)
+    _resistance(r, q, phase, P, R, W.K, W.Kt, W.prop, W.points, W.hydro, True)
     for i in range(6):
         W.F[i] = W.prop[i]
     # magnetic force and torque on the moment along body +x (eq. 4)
@@ -282,6 +290,27 @@ def body_gap(r: FloatArray, q: FloatArray, phase: float, P: SwimmerConsts, W: Wo
     tail_midpoints_lab(r, W.R, phase, P.helix_radius, P.pitch, P.tail_length, P.a,
                        P.chirality, P.n_segments, W.points)
     return surface_gap(P, W)
+
+
+GAP_BOUND_MARGIN = 1e-12
+"""Margin, m, above which :func:`body_gap_bound` proves the exact gap positive: far
+more than the rounding of either (~1e-20 m at the cell's scale)."""
+
+
+@njit(cache=True, error_model="numpy")
+def body_gap_bound(r: FloatArray, q: FloatArray, P: SwimmerConsts) -> float:
+    """A lower bound, m, of :func:`body_gap`, from the body's envelope.
+
+    The clearance of the head and of the cylinder of radius ``r_env = R_h + r_f`` about
+    the flagellum's axis (:func:`~mtbsim.physics.hydro.calibrated.body_clearance`),
+    which holds every sample of :func:`body_gap`; it needs only the body axis's lab
+    ``z`` component ``sin(pitch) = R[2, 0]``. Where it exceeds :data:`GAP_BOUND_MARGIN`
+    the exact gap is positive without the flagellum's samples.
+    """
+    n2 = q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]
+    st = min(1.0, max(-1.0, 2.0 * (q[1] * q[3] - q[0] * q[2]) / n2))
+    ct = np.sqrt(1.0 - st * st)
+    return body_clearance(r[2] - P.z_wall, st, ct, P.a, P.b, P.r_env, P.tail_end)
 
 
 @njit(cache=True, error_model="numpy")

@@ -10,7 +10,14 @@ from typing import NamedTuple
 
 import numpy as np
 
-from mtbsim.model.swimmer import SwimmerConsts, body_gap, make_workspace, swimmer_resistance
+from mtbsim.model.swimmer import (
+    GAP_BOUND_MARGIN,
+    SwimmerConsts,
+    body_gap,
+    body_gap_bound,
+    make_workspace,
+    swimmer_resistance,
+)
 from mtbsim.physics.brownian import (
     BOLTZMANN,
     brownian_displacement,
@@ -95,7 +102,9 @@ def thermal_kick(y: FloatArray, dt: float, step: int, phase: float, P: SwimmerCo
     (:func:`~mtbsim.model.swimmer.body_gap`) a depth ``g`` inside the wall is mirrored
     to ``g`` above it, the reflecting boundary of Brownian dynamics at a hard wall.
     Without it a kick of the order of ``sqrt(2 D dt)`` lands tens of nanometres inside
-    the wall, beyond what the penalty springs push back within a step.
+    the wall, beyond what the penalty springs push back within a step. The gap is
+    computed only where the body's envelope may touch the wall
+    (:func:`~mtbsim.model.swimmer.body_gap_bound`).
     """
     W = NW.W
     xi, w, b, m0, m1, dx = (NW.vec[0], NW.vec[1], NW.vec[2], NW.vec[3], NW.vec[4],
@@ -125,7 +134,8 @@ def thermal_kick(y: FloatArray, dt: float, step: int, phase: float, P: SwimmerCo
     for i in range(3):
         y[i] += dx[i]
     rotate_quaternion(y[3:7], dx[3:6])
-    if P.wall:
+    # the flagellum's samples only where the envelope's bound cannot prove a gap
+    if P.wall and body_gap_bound(y[0:3], y[3:7], P) < GAP_BOUND_MARGIN:
         g = body_gap(y[0:3], y[3:7], phase + P.tail_rate * dt, P, W)
         if g < 0.0:
             y[2] -= 2.0 * g
