@@ -10,7 +10,13 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import mtbsim
-from mtbsim.model.swimmer import GAP_BOUND_MARGIN, body_gap, body_gap_bound, make_workspace
+from mtbsim.model.swimmer import (
+    GAP_BOUND_MARGIN,
+    body_gap,
+    body_gap_bound,
+    make_workspace,
+    swimmer_velocity,
+)
 from mtbsim.simulate.orientation import quaternion_from_ypr
 from mtbsim.simulate.system import swimmer_consts
 
@@ -96,3 +102,18 @@ def test_the_envelope_bound_of_the_gap_holds_and_is_close(height, yaw, pitch, ro
     assert gap - bound < 2.0 * P.r_env + P.tail_length / P.n_segments
     if bound >= GAP_BOUND_MARGIN:
         assert gap > 0.0
+
+
+@settings(max_examples=200, deadline=None)
+@given(height=st.floats(-0.3e-6, 8e-6), pitch=st.floats(-np.pi / 2, np.pi / 2),
+       roll=st.floats(-np.pi, np.pi), phase=st.floats(0.0, 2 * np.pi))
+def test_the_evaluation_finds_every_contact_it_skips_looking_for(height, pitch, roll, phase):
+    """The evaluation fills the contact samples only where the envelope may touch: at
+    random poses, touching or not, it counts a contact exactly where the body is in the
+    wall (the exact gap, computed apart, is negative)."""
+    P, W = _wall_cell()
+    r = np.array([0.0, 0.0, P.z_wall + height])
+    q = quaternion_from_ypr(0.4, pitch, roll)
+    gap = body_gap(r, q, phase, P, make_workspace(P))
+    n = swimmer_velocity(r, q, phase, np.zeros(3), np.zeros((3, 3)), P, W, 0.0, np.zeros(6))
+    assert (n > 0) == (gap < 0.0)

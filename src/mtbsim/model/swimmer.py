@@ -241,14 +241,18 @@ def swimmer_velocity(r: FloatArray, q: FloatArray, phase: float, B: FloatArray, 
     ``(K_head + K_tail) [U; Omega] = F_tail + F_mag + F_weight + F_contact``, where
     ``F_tail`` is the fluid's wrench on the tail turning relative to the body
     (eqs. 2-3), ``F_mag = [G^T m; m x B]`` (eq. 4), ``F_weight`` the net weight (eq. 6),
-    ``F_contact`` the penalty springs (eq. 7). Torques are about the head centre.
-    With ``P.hydro_model == HYDRO_CALIBRATED`` the resistance of the whole swimmer and
+    ``F_contact`` the penalty springs (eq. 7), looked for only where the body's
+    envelope may touch the wall (:func:`body_gap_bound`; ``W.low``, ``W.points`` and
+    ``W.active`` are left as they were where it cannot). Torques are about the head
+    centre. With ``P.hydro_model == HYDRO_CALIBRATED`` the resistance of the whole swimmer and
     ``F_tail`` come from the calibration table instead
     (:func:`~mtbsim.physics.hydro.calibrated.calibrated_resistance`, scaled by ``mu``
     and the tail rate).
     """
     R = W.R
-    _resistance(r, q, phase, P, R, W.K, W.Kt, W.prop, W.points, W.hydro, True)
+    # the contact springs' samples only where the envelope may touch the wall
+    touch = P.wall and body_gap_bound(r, q, P) < GAP_BOUND_MARGIN
+    _resistance(r, q, phase, P, R, W.K, W.Kt, W.prop, W.points, W.hydro, touch)
     for i in range(6):
         W.F[i] = W.prop[i]
     # magnetic force and torque on the moment along body +x (eq. 4)
@@ -260,7 +264,7 @@ def swimmer_velocity(r: FloatArray, q: FloatArray, phase: float, B: FloatArray, 
         W.F[3 + i] += W.Tm[i]
     W.F[2] += net_weight(P.volume, P.rho_body, P.rho_fluid, P.g)
     n_contact = 0
-    if P.wall:
+    if touch:
         n_contact = _add_contacts(r, R, P, W.low, W.points, W.active, W.F, W.K, h_implicit)
     solve_spd(W.K, W.F, W.chol, v)
     if n_contact > 0 and P.c_contact > 0.0:

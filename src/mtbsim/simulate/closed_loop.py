@@ -35,7 +35,7 @@ from mtbsim.control.pwm import (
     pwm_signed_duty,
 )
 from mtbsim.control.reference import reference_eval
-from mtbsim.model.swimmer import surface_gap
+from mtbsim.model.swimmer import body_gap
 from mtbsim.physics.dh import forward_kinematics, ppr_ik_apply
 from mtbsim.physics.jit import njit
 from mtbsim.physics.joint_limits import (
@@ -341,7 +341,7 @@ def advance(S: LoopState, n_steps: int, every: int, H: float, m: int, phase0: fl
         _magnet_pose_of(table, types, base, R_mount, q_start, T, spec.centre, spec.R_mag)
         n_contact = rk4_stages(t0, y, H, phase0, spec, spec_end, P, W, B, G, v, k4, ytmp, 0,
                                0)
-        gap = surface_gap(P, W) if P.wall else np.inf
+        gap = body_gap(y[0:3], y[3:7], phase0 + P.tail_rate * t0, P, W) if P.wall else np.inf
         have_chol = False
         if N.enabled:  # the step's start configuration for the thermal increment
             for i in range(N_STATE):

@@ -6,7 +6,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from mtbsim.model.field import FieldSpec
-from mtbsim.model.swimmer import SwimmerConsts, Workspace, surface_gap
+from mtbsim.model.swimmer import SwimmerConsts, Workspace, body_gap
 from mtbsim.physics.jit import njit
 from mtbsim.physics.linalg import wrap_angle
 from mtbsim.simulate.swimmer_step import (
@@ -46,7 +46,7 @@ def _record(row, t, S, phase0, spec, P, W, B, G, v, dy, out):
     for i in range(4):
         quat[row, i] = S.y[3 + i]
     yaws[row] = S.yaw[0]
-    gap[row] = surface_gap(P, W) if P.wall else np.inf
+    gap[row] = body_gap(S.y[0:3], S.y[3:7], phase0 + P.tail_rate * t, P, W) if P.wall else np.inf
     contacts[row] = n
 
 
