@@ -78,8 +78,8 @@ def test_the_report_shows_the_time_outside_the_validated_range(tmp_path):
 
 
 @functools.cache
-def _wall_cell():
-    P = swimmer_consts(mtbsim.load_scenario("msr1-wall"))
+def _wall_cell(model="calibrated"):
+    P = swimmer_consts(mtbsim.load_scenario("msr1-wall", **{"hydro.model": model}))
     return P, make_workspace(P)
 
 
@@ -104,14 +104,16 @@ def test_the_envelope_bound_of_the_gap_holds_and_is_close(height, yaw, pitch, ro
         assert gap > 0.0
 
 
+@pytest.mark.parametrize("model", ["calibrated", "rft"])
 @settings(max_examples=200, deadline=None)
 @given(height=st.floats(-0.3e-6, 8e-6), pitch=st.floats(-np.pi / 2, np.pi / 2),
        roll=st.floats(-np.pi, np.pi), phase=st.floats(0.0, 2 * np.pi))
-def test_the_evaluation_finds_every_contact_it_skips_looking_for(height, pitch, roll, phase):
+def test_the_evaluation_finds_every_contact_it_skips_looking_for(model, height, pitch, roll,
+                                                                 phase):
     """The evaluation fills the contact samples only where the envelope may touch: at
     random poses, touching or not, it counts a contact exactly where the body is in the
     wall (the exact gap, computed apart, is negative)."""
-    P, W = _wall_cell()
+    P, W = _wall_cell(model)
     r = np.array([0.0, 0.0, P.z_wall + height])
     q = quaternion_from_ypr(0.4, pitch, roll)
     gap = body_gap(r, q, phase, P, make_workspace(P))

@@ -241,17 +241,16 @@ def swimmer_velocity(r: FloatArray, q: FloatArray, phase: float, B: FloatArray, 
     ``(K_head + K_tail) [U; Omega] = F_tail + F_mag + F_weight + F_contact``, where
     ``F_tail`` is the fluid's wrench on the tail turning relative to the body
     (eqs. 2-3), ``F_mag = [G^T m; m x B]`` (eq. 4), ``F_weight`` the net weight (eq. 6),
-    ``F_contact`` the penalty springs (eq. 7), looked for only where the body's
-    envelope may touch the wall (:func:`body_gap_bound`; ``W.low``, ``W.points`` and
-    ``W.active`` are left as they were where it cannot). Torques are about the head
-    centre. With ``P.hydro_model == HYDRO_CALIBRATED`` the resistance of the whole swimmer and
+    ``F_contact`` the penalty springs (eq. 7), looked for only where the body may touch
+    the wall (:func:`may_touch`; ``W.low``, ``W.points`` and ``W.active`` are left as
+    they were where it cannot). Torques are about the head centre. With
+    ``P.hydro_model == HYDRO_CALIBRATED`` the resistance of the whole swimmer and
     ``F_tail`` come from the calibration table instead
     (:func:`~mtbsim.physics.hydro.calibrated.calibrated_resistance`, scaled by ``mu``
     and the tail rate).
     """
     R = W.R
-    # the contact springs' samples only where the envelope may touch the wall
-    touch = P.wall and body_gap_bound(r, q, P) < GAP_BOUND_MARGIN
+    touch = may_touch(r, q, P)  # the contact springs' samples only then
     _resistance(r, q, phase, P, R, W.K, W.Kt, W.prop, W.points, W.hydro, touch)
     for i in range(6):
         W.F[i] = W.prop[i]
@@ -315,6 +314,13 @@ def body_gap_bound(r: FloatArray, q: FloatArray, P: SwimmerConsts) -> float:
     st = min(1.0, max(-1.0, 2.0 * (q[1] * q[3] - q[0] * q[2]) / n2))
     ct = np.sqrt(1.0 - st * st)
     return body_clearance(r[2] - P.z_wall, st, ct, P.a, P.b, P.r_env, P.tail_end)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def may_touch(r: FloatArray, q: FloatArray, P: SwimmerConsts) -> bool:
+    """Whether the body may touch the wall: a wall, and :func:`body_gap_bound` below
+    :data:`GAP_BOUND_MARGIN` (False proves every sample of :func:`body_gap` out of it)."""
+    return P.wall and body_gap_bound(r, q, P) < GAP_BOUND_MARGIN
 
 
 @njit(cache=True, error_model="numpy")

@@ -11,11 +11,10 @@ from typing import NamedTuple
 import numpy as np
 
 from mtbsim.model.swimmer import (
-    GAP_BOUND_MARGIN,
     SwimmerConsts,
     body_gap,
-    body_gap_bound,
     make_workspace,
+    may_touch,
     swimmer_resistance,
 )
 from mtbsim.physics.brownian import (
@@ -103,8 +102,8 @@ def thermal_kick(y: FloatArray, dt: float, step: int, phase: float, P: SwimmerCo
     to ``g`` above it, the reflecting boundary of Brownian dynamics at a hard wall.
     Without it a kick of the order of ``sqrt(2 D dt)`` lands tens of nanometres inside
     the wall, beyond what the penalty springs push back within a step. The gap is
-    computed only where the body's envelope may touch the wall
-    (:func:`~mtbsim.model.swimmer.body_gap_bound`).
+    computed only where the body may touch the wall
+    (:func:`~mtbsim.model.swimmer.may_touch`).
     """
     W = NW.W
     xi, w, b, m0, m1, dx = (NW.vec[0], NW.vec[1], NW.vec[2], NW.vec[3], NW.vec[4],
@@ -134,8 +133,7 @@ def thermal_kick(y: FloatArray, dt: float, step: int, phase: float, P: SwimmerCo
     for i in range(3):
         y[i] += dx[i]
     rotate_quaternion(y[3:7], dx[3:6])
-    # the flagellum's samples only where the envelope's bound cannot prove a gap
-    if P.wall and body_gap_bound(y[0:3], y[3:7], P) < GAP_BOUND_MARGIN:
+    if may_touch(y[0:3], y[3:7], P):  # else no sample is in the wall
         g = body_gap(y[0:3], y[3:7], phase + P.tail_rate * dt, P, W)
         if g < 0.0:
             y[2] -= 2.0 * g
