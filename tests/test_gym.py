@@ -149,9 +149,9 @@ def test_the_energy_term_never_pays(monkeypatch):
     """A regenerating motor (negative energy) earns nothing: reward <= 0."""
     env = SteerEnv(overrides=SHORT)
     env.reset(seed=0)
-    aligned = (0.0, 0.0)  # no heading error, the magnet over the cell
-    assert env._cost(*aligned, energy=-5.0) == 0.0
-    assert env._cost(*aligned, energy=2.0) == 2.0 * env.reward_weights.energy
+    aligned = (np.zeros(2), np.zeros(2))  # no heading error, the magnet over the cell
+    terms = env._terms(*aligned, energy=np.array([-5.0, 2.0]))
+    np.testing.assert_array_equal(terms.sum(axis=0), [0.0, 2.0 * env.reward_weights.energy])
 
 
 def test_a_cold_kernel_cache_is_announced_through_logging(monkeypatch, caplog):

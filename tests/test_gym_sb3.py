@@ -62,8 +62,8 @@ def test_the_adapter_returns_what_dummy_vec_env_returns(env_id):
         ended += int(a[2].sum())
     assert ended >= n  # the comparison crossed autoresets
     assert ours.get_attr("action_scale") == [np.pi / 2] * n
-    assert ours.env_method("_cost", 0.0, 0.0, 1.0, indices=0) == \
-        [ours.envs[0].reward_weights.energy]
+    terms = ours.env_method("_terms", np.zeros(1), np.zeros(1), np.ones(1), indices=0)[0]
+    assert terms.sum() == ours.envs[0].reward_weights.energy
     ours.close()
 
 

@@ -79,9 +79,28 @@ from numpy.typing import ArrayLike, NDArray
 
 from mtbsim.app.config.loading import load_scenario
 from mtbsim.app.run.plant import Plant
-from mtbsim.control.commands import CommandError
-from mtbsim.control.guidance import G_CROSS
-from mtbsim.simulate.accumulators import RIG_COMPLETE_TIME
+from mtbsim.simulate.plant_batch import (
+    R_COMPLETE_TIME,
+    R_DONE,
+    R_ENERGY,
+    R_GUIDE_CROSS,
+    R_LOST,
+    R_MAGNET_X,
+    R_MAGNET_Y,
+    R_MONITOR_CROSS,
+    R_ORIENTATION,
+    R_POSE_X,
+    R_POSE_Y,
+    R_POSE_YAW,
+    R_POSITION,
+    R_REFERENCE,
+    R_TIME,
+    R_YAW,
+    R_YAW_CURRENT,
+    R_YAW_JOINT,
+    R_YAW_RATE,
+    PlantBatch,
+)
 
 __all__ = ["FAST_PLANT", "PathFollowEnv", "SteerEnv"]
 
@@ -154,6 +173,8 @@ class SteerEnv(gym.Env):
         self.vary = _vary_inputs(self.scenario, vary or {})
         _warn_if_cold()
         self.plant = Plant(self.scenario, size_factor=size)
+        self._batch = None  # the plant in a batch of one (PlantBatch), from reset
+        self._delta = np.zeros(1)
         self.reward_weights = self.scenario.control.reward
         self.action_space = spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
         self.metadata = {**self.metadata, "render_fps": round(1.0 / self.plant.period)}
@@ -186,7 +207,13 @@ class SteerEnv(gym.Env):
             info["varied"] = drawn
         self.plant.scenario = scenario.with_overrides(**{"initial.yaw": float(yaw)})
         self.plant.reset(seed=noise_seed)
-        return self._observe()[0], {"time": self.plant.time, **info}
+        if self._batch is None:
+            self._batch = PlantBatch([self.plant])
+        else:
+            self._batch.refresh(0)
+        rows = self._batch.rows
+        self._batch.read(0)
+        return self._observations(rows)[0], {"time": self.plant.time, **info}
 
     def _drawn_scenario(self, drawn: dict) -> tuple:
         """The scenario and cell size factor of the values ``drawn`` for ``vary``'s keys
@@ -208,56 +235,69 @@ class SteerEnv(gym.Env):
         action = np.asarray(action, dtype=float).reshape(-1)
         if action.shape != (1,) or not math.isfinite(action[0]):
             raise ValueError(f"action must be one finite number, got {action!r}")
-        delta = min(max(float(action[0]), -1.0), 1.0) * self.action_scale
-        pose = self.plant.rig_state.pose  # the observed pose the agent acted on
-        command = np.array([pose[0], pose[1], float(pose[2]) + delta])
-        if not (math.isfinite(command[0]) and math.isfinite(command[1])
-                and math.isfinite(command[2])):
-            raise CommandError(f"command must be finite, got {command.tolist()}")
-        energy = self.plant.advance_period(command)
-        terminated = bool(self._terminated())
-        truncated = self.plant.done and not terminated
-        obs, heading_error, distance2 = self._observe()
-        terms = self._terms(heading_error, distance2, energy)
-        reward = -float(terms[0] + terms[1] + terms[2])
-        return obs, reward, terminated, truncated, {
-            **self.plant.truth(), "energy_J": energy, "magnet_yaw_offset_rad": delta,
-            "action_scale_rad": self.action_scale, "cost_heading": terms[0],
-            "cost_position": terms[1], "cost_energy": terms[2]}
+        if self._batch is None:
+            raise RuntimeError("call reset() before step()")
+        delta = self._delta
+        delta[0] = min(max(float(action[0]), -1.0), 1.0) * self.action_scale
+        self._batch.step(_FIRST, delta)
+        self._batch.count_period(_FIRST)
+        rows = self._batch.rows
+        obs, reward, terms, terminated, truncated = self._outcomes(rows, delta)
+        return obs[0], float(reward[0]), bool(terminated[0]), bool(truncated[0]), \
+            self._step_info(rows[0], float(delta[0]), terms[:, 0])
 
-    def _observe(self) -> tuple[np.ndarray, float, float]:
-        """The observation vector now, the heading error and the squared distance of
-        the reward (:meth:`_cost`), read from the plant's arrays (what
-        :meth:`mtbsim.simulate.plant.Plant.observation` holds, without its dict)."""
-        plant = self.plant
-        pose, centre, yaw_joint = plant.rig_state.pose, plant.spec.centre, plant.loop.joints[2]
-        yaw, ref = float(pose[2]), plant.reference()
-        ex, ey = pose[0] - centre[0], pose[1] - centre[1]
-        vec = np.array([_wrap(ref - yaw), _wrap(yaw), _wrap(yaw_joint[0] - yaw),
-                        yaw_joint[1], yaw_joint[2], self._last_entry(ref)], dtype=np.float32)
-        return np.minimum(np.maximum(vec, self._low, out=vec), self._high, out=vec), \
-            ref - yaw, self._distance2(ex, ey)
+    def _outcomes(self, rows: np.ndarray, delta: np.ndarray) -> tuple:
+        """Observations (n, 6), rewards (n,), cost terms (3, n), terminated and
+        truncated (n,) of read rows ``rows`` (:class:`~mtbsim.simulate.plant_batch.
+        PlantBatch`'s) after a period, the same operations for one environment or
+        many (the vector environment's rows are computed as the single one's)."""
+        terms = self._terms(rows[:, R_REFERENCE] - rows[:, R_POSE_YAW],
+                            self._distances2(rows), rows[:, R_ENERGY])
+        reward = -(terms[0] + terms[1] + terms[2])
+        terminated = self._terminated(rows)
+        truncated = (rows[:, R_DONE] != 0.0) & ~terminated
+        return self._observations(rows), reward, terms, terminated, truncated
 
-    def _last_entry(self, ref: float) -> float:
+    def _step_info(self, row: np.ndarray, delta: float, terms: np.ndarray) -> dict:
+        """A step's ``info`` from its read row, yaw offset and cost terms."""
+        return {"time": float(row[R_TIME]),
+                "swimmer_position": row[R_POSITION:R_POSITION + 3].copy(),
+                "swimmer_orientation": row[R_ORIENTATION:R_ORIENTATION + 4].copy(),
+                "swimmer_yaw": float(row[R_YAW]), "clipped_commands": self.plant.clipped,
+                "energy_J": float(row[R_ENERGY]), "magnet_yaw_offset_rad": delta,
+                "action_scale_rad": self.action_scale, "cost_heading": float(terms[0]),
+                "cost_position": float(terms[1]), "cost_energy": float(terms[2])}
+
+    def _observations(self, rows: np.ndarray) -> np.ndarray:
+        """The observation vectors (n, 6) of read rows (the module's entries, clipped to
+        the observation space)."""
+        ref, yaw = rows[:, R_REFERENCE], rows[:, R_POSE_YAW]
+        vec = np.empty((rows.shape[0], 6), dtype=np.float32)
+        vec[:, 0] = _wrap(ref - yaw)
+        vec[:, 1] = _wrap(yaw)
+        vec[:, 2] = _wrap(rows[:, R_YAW_JOINT] - yaw)
+        vec[:, 3] = rows[:, R_YAW_RATE]
+        vec[:, 4] = rows[:, R_YAW_CURRENT]
+        vec[:, 5] = self._last_entries(rows)
+        return np.minimum(np.maximum(vec, self._low, out=vec), self._high, out=vec)
+
+    def _last_entries(self, rows: np.ndarray) -> np.ndarray:
         """The observation's last entry: the heading reference (wrapped)."""
-        return _wrap(ref)
+        return _wrap(rows[:, R_REFERENCE])
 
-    def _distance2(self, ex: float, ey: float) -> float:
-        """The reward's squared distance: magnet to cell, ``(ex, ey)``, m²."""
-        return float(ex * ex + ey * ey)
+    def _distances2(self, rows: np.ndarray) -> np.ndarray:
+        """The reward's squared distance: magnet to observed cell, m²."""
+        ex = rows[:, R_POSE_X] - rows[:, R_MAGNET_X]
+        ey = rows[:, R_POSE_Y] - rows[:, R_MAGNET_Y]
+        return ex * ex + ey * ey
 
-    def _cost(self, heading_error: float, distance2: float, energy: float) -> float:
-        """The period's cost (minus the reward): see the module docstring."""
-        heading, position, spent = self._terms(heading_error, distance2, energy)
-        return heading + position + spent
-
-    def _terms(self, heading_error: float, distance2: float,
-               energy: float) -> tuple[float, float, float]:
-        """The period's cost terms: heading, position, energy (``info``'s
+    def _terms(self, heading_error: np.ndarray, distance2: np.ndarray,
+               energy: np.ndarray) -> np.ndarray:
+        """The period's cost terms (3, n): heading, position, energy (``info``'s
         ``cost_heading``, ``cost_position``, ``cost_energy``)."""
         w, T = self.reward_weights, self.plant.period
-        return (w.heading * heading_error**2 * T, w.position * distance2 * T,
-                w.energy * max(energy, 0.0))
+        return np.stack([w.heading * heading_error**2 * T, w.position * distance2 * T,
+                         w.energy * np.maximum(energy, 0.0)])
 
     def render(self) -> NDArray[np.uint8] | None:
         """With ``render_mode="rgb_array"``: a top view (:data:`RENDER_SIZE` pixels
@@ -277,8 +317,9 @@ class SteerEnv(gym.Env):
         _dot(image, cell, (255, 255, 255))
         return image
 
-    def _terminated(self) -> bool:
-        return self.plant.lost
+    def _terminated(self, rows: np.ndarray) -> np.ndarray:
+        """Whether each read row's episode has ended (the cell lost)."""
+        return rows[:, R_LOST] != 0.0
 
 
 class PathFollowEnv(SteerEnv):
@@ -313,19 +354,23 @@ class PathFollowEnv(SteerEnv):
         self.observation_space = spaces.Box(-high, high, dtype=np.float32)
         self.observation_scale[5] = look_ahead
 
-    def _last_entry(self, ref: float) -> float:
+    def _last_entries(self, rows: np.ndarray) -> np.ndarray:
         """The observation's last entry: the guidance's cross-track distance, on the
         estimate."""
-        return self.plant.rig_state.guide[G_CROSS]
+        return rows[:, R_GUIDE_CROSS]
 
-    def _distance2(self, ex: float, ey: float) -> float:
+    def _distances2(self, rows: np.ndarray) -> np.ndarray:
         """The reward's squared distance: the truth's cross-track distance, m²."""
-        return self.plant.rig_state.monitor[G_CROSS] ** 2
+        cross = rows[:, R_MONITOR_CROSS]
+        return cross * cross
 
-    def _terminated(self) -> bool:
+    def _terminated(self, rows: np.ndarray) -> np.ndarray:
         # lost or path complete
-        return self.plant.lost or self.plant.rig_state.acc[RIG_COMPLETE_TIME] >= 0.0
+        return (rows[:, R_LOST] != 0.0) | (rows[:, R_COMPLETE_TIME] >= 0.0)
 
+
+_FIRST = np.zeros(1, dtype=np.int64)
+"""The single environment's plant in its batch of one."""
 
 VARY_SIZE = "size_factor"
 """The ``vary`` key that scales the whole cell (as a population's ``size_factor``)."""

@@ -71,10 +71,8 @@ class SB3VecEnv(VecEnv):
         self._actions = np.zeros((self.num_envs, *self.action_space.shape), np.float32)
 
     def reset(self) -> NDArray[np.float32]:
-        results = self.vec._map(lambda i, seed: self.envs[i].reset(seed=seed),
-                                list(self._seeds))
-        obs = np.stack([r[0] for r in results])
-        self.reset_infos = [r[1] for r in results]
+        obs, infos = self.vec.reset(seed=list(self._seeds))
+        self.reset_infos = [_unbatched(infos, i) for i in range(self.num_envs)]
         self._reset_seeds()
         self._reset_options()
         return obs
@@ -85,19 +83,19 @@ class SB3VecEnv(VecEnv):
     def step_wait(self) -> tuple[NDArray[np.float32], NDArray[np.float32],
                                  NDArray[np.bool_], list[dict]]:
         actions = np.asarray(self._actions, dtype=float).reshape(self.num_envs, -1)
-        results = self.vec._map(self.vec._step_one, actions)
-        obs = np.stack([r[0] for r in results]).astype(np.float32, copy=False)
-        rewards = np.array([r[1] for r in results], dtype=np.float32)
-        dones = np.array([r[2] or r[3] for r in results], dtype=bool)
+        obs, rewards, terminated, truncated, batched = self.vec.step(actions)
         infos = []
-        for i, (_, _, terminated, truncated, info, final) in enumerate(results):
-            if final is not None:  # ended and reset: the step's info and last obs
+        for i in range(self.num_envs):
+            info = _unbatched(batched, i)
+            if terminated[i] or truncated[i]:  # ended and reset: the step's info, last obs
+                final = info.pop("final_info")
+                info.pop("final_obs")
                 self.reset_infos[i] = info
-                info = dict(final["final_info"])
-                info["terminal_observation"] = final["final_obs"]
-            info["TimeLimit.truncated"] = bool(truncated and not terminated)
+                info = {**final, "terminal_observation": batched["final_obs"][i]}
+            info["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
             infos.append(info)
-        return obs, rewards, dones, infos
+        return (obs.astype(np.float32, copy=False), rewards.astype(np.float32),
+                terminated | truncated, infos)
 
     def close(self) -> None:
         self.vec.close()
@@ -126,3 +124,14 @@ class SB3VecEnv(VecEnv):
     def env_is_wrapped(self, wrapper_class: type,
                        indices: int | Iterable[int] | None = None) -> list[bool]:
         return [isinstance(env, wrapper_class) for env in self._targets(indices)]
+
+
+def _unbatched(infos: dict, i: int) -> dict:
+    """Environment ``i``'s info dict from Gymnasium's batched infos (arrays with their
+    ``_key`` masks; nested dicts batched alike)."""
+    out = {}
+    for key, value in infos.items():
+        if key.startswith("_") or not infos.get(f"_{key}", np.ones(i + 1, bool))[i]:
+            continue
+        out[key] = _unbatched(value, i) if isinstance(value, dict) else value[i]
+    return out

@@ -40,6 +40,14 @@ from gymnasium.vector.utils import batch_space
 from numpy.typing import ArrayLike, NDArray
 
 import mtbsim.gym  # noqa: F401  (registers the single environments)
+from mtbsim.simulate.plant_batch import (
+    R_ENERGY,
+    R_ORIENTATION,
+    R_POSITION,
+    R_TIME,
+    R_YAW,
+    PlantBatch,
+)
 
 __all__ = ["PathFollowVectorEnv", "PlantVectorEnv", "SteerVectorEnv"]
 
@@ -94,6 +102,9 @@ class PlantVectorEnv(VectorEnv):
         self._pool = ThreadPoolExecutor(self.threads - 1) if self.threads > 1 else None
         self._autoreset = np.zeros(self.num_envs, dtype=bool)
         self._obs = np.zeros(self.observation_space.shape, self.observation_space.dtype)
+        self._all = np.arange(self.num_envs)
+        self._delta = np.zeros(self.num_envs)
+        self._batch = None  # every plant in one PlantBatch, from the first reset
 
     def _map(self, work, items):
         """``work(i, items[i])`` for every environment, on the threads; results in order.
@@ -145,59 +156,117 @@ class PlantVectorEnv(VectorEnv):
             if result is not None:
                 self._obs[i] = result[0]
                 infos = self._add_info(infos, result[1], i)
+                if self._batch is not None:
+                    self._batch.refresh(i)
+        if self._batch is None and all(env._batch is not None for env in self.envs):
+            self._batch = PlantBatch([env.plant for env in self.envs])
         self._autoreset[mask] = False
         return self._obs.copy(), infos
 
-    def _step_one(self, i, action):
-        env = self.envs[i]
-        if self.autoreset_mode == AutoresetMode.NEXT_STEP and self._autoreset[i]:
-            obs, info = env.reset()
-            return obs, 0.0, False, False, info, None
-        obs, reward, terminated, truncated, info = env.step(action)
-        final = None
-        if self.autoreset_mode == AutoresetMode.SAME_STEP and (terminated or truncated):
-            final = {"final_obs": obs, "final_info": info}
-            obs, info = env.reset()
-        return obs, reward, terminated, truncated, info, final
-
     def step(self, actions: ArrayLike) -> tuple[NDArray[np.float32], NDArray[np.float64],
                                                 NDArray[np.bool_], NDArray[np.bool_], dict]:
-        """Advance every environment by one period (one action each, shape (N, 1))."""
-        actions = np.asarray(actions, dtype=float).reshape(self.num_envs, -1)
-        results = self._map(self._step_one, actions)
-        infos = self._batched_infos(results)
-        obs = np.stack([r[0] for r in results], out=self._obs)
-        rewards = np.array([r[1] for r in results], dtype=np.float64)
-        terminated = np.array([r[2] for r in results], dtype=bool)
-        truncated = np.array([r[3] for r in results], dtype=bool)
-        self._autoreset = terminated | truncated
-        return obs.copy(), rewards, terminated, truncated, infos
+        """Advance every environment by one period (one action each, shape (N, 1)).
 
-    def _batched_infos(self, results: list) -> dict:
-        """The step's infos as :meth:`~gymnasium.vector.VectorEnv._add_info` batches
-        them. When every environment stepped (no reset, no final info) and returned
-        the same keys of numbers and arrays, each key's values are batched in one call."""
-        infos = [r[4] for r in results]
-        keys = infos[0].keys()
-        if all(r[5] is None for r in results) and all(info.keys() == keys for info in infos):
-            batched = {}
-            for key in keys:
-                values = [info[key] for info in infos]
-                kind = type(values[0])
-                if not (kind in (int, float, bool) or issubclass(kind, np.number)
-                        or kind is np.ndarray) or any(type(v) is not kind for v in values):
-                    break  # _add_info's object arrays, or mixed types
-                batched[key] = np.array(values, dtype=kind if kind is not np.ndarray
-                                        else values[0].dtype)
-                batched[f"_{key}"] = np.ones(self.num_envs, dtype=np.bool_)
+        The environments that step are advanced in one compiled call per thread
+        (:class:`~mtbsim.simulate.plant_batch.PlantBatch`: the GIL released), their
+        observations, rewards and infos computed for all of them at once, as the
+        single environment computes its own (the same operations on the same rows)."""
+        if self._batch is None:
+            raise RuntimeError("call reset() before step()")
+        actions = np.asarray(actions, dtype=float).reshape(self.num_envs, -1)
+        if actions.shape[1] != 1 or not np.isfinite(actions).all():
+            i = int(np.argmin(np.isfinite(actions).all(axis=1)))
+            raise ValueError(f"action must be one finite number, got {actions[i]!r} "
+                             f"(environment {i})")
+        first = self.envs[0]
+        resets = {}
+        if self.autoreset_mode == AutoresetMode.NEXT_STEP:
+            for i in np.flatnonzero(self._autoreset):
+                resets[i] = self._reset_env(i)
+        which = np.flatnonzero(~self._autoreset) if resets else self._all
+        delta = self._delta
+        delta[which] = np.clip(actions[which, 0], -1.0, 1.0) * first.action_scale
+        self._step_plants(which, delta)
+        self._batch.count_period(which)
+        rows = self._batch.rows[which]
+        obs, reward, terms, terminated, truncated = first._outcomes(rows, delta[which])
+        self._obs[which] = obs
+        rewards = np.zeros(self.num_envs)
+        ended = np.zeros(self.num_envs, dtype=bool)
+        cut = np.zeros(self.num_envs, dtype=bool)
+        rewards[which], ended[which], cut[which] = reward, terminated, truncated
+        finals = {}
+        if self.autoreset_mode == AutoresetMode.SAME_STEP:
+            for k in np.flatnonzero(terminated | truncated):
+                i = which[k]
+                finals[i] = {"final_obs": obs[k],
+                             "final_info": self.envs[i]._step_info(rows[k], float(delta[i]),
+                                                                   terms[:, k])}
+                resets[i] = self._reset_env(i)
+        for i, (o, _) in resets.items():
+            self._obs[i] = o
+        self._autoreset = ended | cut
+        if resets:
+            infos = self._mixed_infos(which, rows, delta, terms, resets, finals)
+        else:
+            infos = self._infos(rows, delta, terms)
+        return self._obs.copy(), rewards, ended, cut, infos
+
+    def _reset_env(self, i: int) -> tuple:
+        """Reset environment ``i`` (its own seed stream) and take its plant's arrays."""
+        result = self.envs[i].reset()
+        self._batch.refresh(i)
+        return result
+
+    def _step_plants(self, which: np.ndarray, delta: np.ndarray) -> None:
+        """Step the plants ``which`` one period: their contiguous shares on the
+        threads (each share one compiled call that releases the GIL)."""
+        if self._pool is None or len(which) < 2:
+            self._batch.step(which, delta)
+            return
+        shares = np.array_split(which, min(self.threads, len(which)))
+        helpers = [self._pool.submit(self._batch.step, share, delta) for share in shares[1:]]
+        try:
+            self._batch.step(shares[0], delta)
+        finally:  # no helper still steps a plant once this returns or raises
+            wait(helpers)
+        for helper in helpers:
+            helper.result()
+
+    def _infos(self, rows: np.ndarray, delta: np.ndarray, terms: np.ndarray) -> dict:
+        """The infos of a step where every environment stepped, as
+        :meth:`~gymnasium.vector.VectorEnv._add_info` batches the single ones'."""
+        n = self.num_envs
+        values = {"time": rows[:, R_TIME].copy(),
+                  "swimmer_position": rows[:, R_POSITION:R_POSITION + 3].copy(),
+                  "swimmer_orientation": rows[:, R_ORIENTATION:R_ORIENTATION + 4].copy(),
+                  "swimmer_yaw": rows[:, R_YAW].copy(),
+                  "clipped_commands": np.array([e.plant.clipped for e in self.envs]),
+                  "energy_J": rows[:, R_ENERGY].copy(),
+                  "magnet_yaw_offset_rad": delta.copy(),
+                  "action_scale_rad": np.full(n, self.envs[0].action_scale),
+                  "cost_heading": terms[0], "cost_position": terms[1],
+                  "cost_energy": terms[2]}
+        infos = {}
+        for key, value in values.items():
+            infos[key] = value
+            infos[f"_{key}"] = np.ones(n, dtype=np.bool_)
+        return infos
+
+    def _mixed_infos(self, which, rows, delta, terms, resets: dict, finals: dict) -> dict:
+        """The infos of a step where some environments reset, one by one."""
+        infos = {}
+        stepped = {i: k for k, i in enumerate(which)}
+        for i in range(self.num_envs):
+            if i in finals:
+                infos = self._add_info(infos, finals[i], i)
+            if i in resets:
+                info = resets[i][1]
             else:
-                return batched
-        batched = {}
-        for i, (*_, info, final) in enumerate(results):
-            if final is not None:
-                batched = self._add_info(batched, final, i)
-            batched = self._add_info(batched, info, i)
-        return batched
+                k = stepped[i]
+                info = self.envs[i]._step_info(rows[k], float(delta[i]), terms[:, k])
+            infos = self._add_info(infos, info, i)
+        return infos
 
     def close_extras(self, **kwargs: Any) -> None:
         """Stop the threads."""

@@ -174,7 +174,9 @@ class Plant:
         apply ``command`` (a finite float array (3,), the caller's to check) for one
         period and advance; returns the energy the drives drew over it, J.
 
-        For a caller that reads the plant's arrays itself (``mtbsim.gym``).
+        For a caller that reads the plant's arrays itself; many plants commanded at
+        the "magnet" level are stepped in one compiled call by
+        :class:`~mtbsim.simulate.plant_batch.PlantBatch` (``mtbsim.gym``).
 
         Raises
         ------
