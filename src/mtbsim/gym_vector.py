@@ -103,6 +103,7 @@ class PlantVectorEnv(VectorEnv):
         self._autoreset = np.zeros(self.num_envs, dtype=bool)
         self._obs = np.zeros(self.observation_space.shape, self.observation_space.dtype)
         self._all = np.arange(self.num_envs)
+        self._shares = np.array_split(self._all, self.threads)  # a step of every plant
         self._delta = np.zeros(self.num_envs)
         self._batch = None  # every plant in one PlantBatch, from the first reset
 
@@ -224,7 +225,8 @@ class PlantVectorEnv(VectorEnv):
         if self._pool is None or len(which) < 2:
             self._batch.step(which, delta)
             return
-        shares = np.array_split(which, min(self.threads, len(which)))
+        shares = self._shares if which is self._all else \
+            np.array_split(which, min(self.threads, len(which)))
         helpers = [self._pool.submit(self._batch.step, share, delta) for share in shares[1:]]
         try:
             self._batch.step(shares[0], delta)
@@ -248,9 +250,10 @@ class PlantVectorEnv(VectorEnv):
                   "cost_heading": terms[0], "cost_position": terms[1],
                   "cost_energy": terms[2]}
         infos = {}
+        stepped = np.ones(n, dtype=np.bool_)
         for key, value in values.items():
             infos[key] = value
-            infos[f"_{key}"] = np.ones(n, dtype=np.bool_)
+            infos[f"_{key}"] = stepped.copy()
         return infos
 
     def _mixed_infos(self, which, rows, delta, terms, resets: dict, finals: dict) -> dict:

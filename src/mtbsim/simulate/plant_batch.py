@@ -275,6 +275,10 @@ class PlantBatch:
     def count_period(self, which: np.ndarray) -> None:
         """After :meth:`step`: count the period on each plant of ``which`` (their
         ``periods``), or raise for the first plant with a nonzero status."""
+        if not self.status[which].any():
+            for i in which:
+                self.plants[i].periods += 1
+            return
         for i in which:
             code = self.status[i]
             if code == 2:
