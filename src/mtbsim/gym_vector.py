@@ -5,9 +5,11 @@
 ``SteerVectorEnv(N, ...)`` gives a :class:`gymnasium.vector.VectorEnv` of ``N``
 ``mtbsim/Steer-v0`` environments (``PathFollowVectorEnv``: of ``mtbsim/PathFollow-v0``).
 One :meth:`PlantVectorEnv.step` advances all ``N`` plants over one controller period:
-their compiled closed loops (``simulate.closed_loop.advance``, which releases the
-GIL) run on ``threads`` threads of this process, as the population stepper's cells
-do (``simulate.population``). Each plant is the single environment's own, with its
+each of ``threads`` threads of this process steps its share of the plants in one
+compiled call that releases the GIL (:class:`mtbsim.simulate.plant_batch.PlantBatch`:
+the command, the period and the read of what the agent observes), and the
+observations, rewards and infos of all plants are then computed at once, with the
+single environment's operations. Each plant is the single environment's own, with its
 own seed and noise stream, so environment ``i`` of a vector environment returns what
 a single environment returns for the same seed and actions, bit for bit, for any
 number of threads.
