@@ -288,18 +288,20 @@ def spheroid_surface(
     phim = 0.5 * (phi[1:] + phi[:-1])
 
     def size(x, rho, ang):
-        # the smaller principal radius of curvature of the surface there
+        # the smaller principal radius of curvature of the surface there; ``x``, ``rho``
+        # scalars or (k, 1) columns against the angles ``ang`` (m,): (m,) or (k, m)
         q = np.sqrt((a * rho / b) ** 2 + (b * x / a) ** 2)
         curv = np.minimum(q**3 / (a * b), b * q / a)
-        h = np.full(np.shape(ang), np.pi * curv / n_rings)
+        h = np.pi * curv / n_rings
         if not wall:
-            return h
+            return np.broadcast_to(h, np.broadcast_shapes(np.shape(x), np.shape(ang)))
         z = centre[2] - z_wall + R[2, 0] * x + rho * (R[2, 1] * np.cos(ang) + R[2, 2] * np.sin(ang))
         wall_h = np.maximum(grading * z, min_wall_spacing * np.pi * b) / n_rings
         return np.minimum(h, wall_h)
 
-    # ring step: the finest size on the ring
-    ring_h = np.array([size(a * np.cos(u), b * np.sin(u), phim).min() for u in tm])
+    # ring step: the finest size on the ring, every ring at once (tests/test_stokeslets.py
+    # checks it against the ring-by-ring loop)
+    ring_h = size(a * np.cos(tm)[:, None], b * np.sin(tm)[:, None], phim).min(axis=1)
     count = np.concatenate(([0.0], np.cumsum(dsm / ring_h)))
     n_r = max(3, round(count[-1]))
     rows, areas = [], []
