@@ -220,3 +220,28 @@ def test_a_shape_whose_free_space_fails_exits_2(tmp_path, monkeypatch, capsys):
 
 MEDIAN_SPEED = 0.035
 SHARE_WITHIN = 0.3
+
+
+def test_compiled_node_loop_equals_the_call_per_node():
+    """``table_entries`` (one compiled loop) gives the values of a Python call of
+    ``wall_correction`` per node, bit for bit, at the pitch nodes of random shapes."""
+    from mtbsim.physics.hydro.calibrated import N_ENTRIES, N_PSI, wall_correction
+    from mtbsim.physics.hydro.shape_transfer import table_entries
+
+    rng = np.random.default_rng(7)
+    for g in envelope.shipped_geometries().values():
+        src = cache._shipped(g, 6)
+        shape = dict(g, a=g["a"] * rng.uniform(0.8, 1.2),
+                     length=g["length"] * rng.uniform(0.8, 1.2))
+        new_pitches = cache.table_pitches(shape)
+        scratch = np.zeros((3, N_ENTRIES))
+        ref = np.empty((len(src.log_gaps), len(new_pitches), N_PSI, N_ENTRIES))
+        for i, lg in enumerate(src.log_gaps):
+            for k, pitch in enumerate(new_pitches):
+                for j in range(N_PSI):
+                    psi = 2.0 * np.pi * j / N_PSI
+                    wall_correction(src.table, src.log_gaps, src.pitches, float(np.exp(lg)),
+                                    1e30, float(pitch), np.cos(psi), np.sin(psi), scratch)
+                    ref[i, k, j] = scratch[0]
+        assert np.array_equal(table_entries(src.table, src.log_gaps, src.pitches, new_pitches),
+                              ref)

@@ -18,7 +18,8 @@ same for two close shapes and cancel in the difference; what is left is measured
 random shapes and poses against the reference (``benchmarks/shape_random.py``,
 docs/validation.md). The transferred excess is projected back to positive
 semidefinite where it strays (the negative eigenvalues set to zero), as the run-time
-kernel does anyway. Plain NumPy over compiled kernels; ~1800 cheap evaluations.
+kernel does anyway. Plain NumPy over compiled kernels; ~1800 cheap evaluations (one
+compiled loop, :func:`node_excess`).
 """
 
 import numpy as np
@@ -42,6 +43,7 @@ from mtbsim.physics.hydro.calibrated_table import (
 from mtbsim.physics.hydro.head import head_resistance_lab
 from mtbsim.physics.hydro.rft import LIGHTHILL, tail_resistance_lab
 from mtbsim.physics.hydro.shape_correction import corrected_excess
+from mtbsim.physics.jit import njit
 from mtbsim.physics.typing import FloatArray
 
 CHEAP_SEGMENTS_PER_TURN = 24
@@ -110,18 +112,31 @@ def cheap_entries(geometry: dict, pitches: FloatArray) -> tuple[FloatArray, Floa
 def table_entries(table: FloatArray, log_gaps: FloatArray, pitches: FloatArray,
                   new_pitches: FloatArray) -> FloatArray:
     """A table's interpolated excess at its clearance nodes, the pitches
-    ``new_pitches`` and the ``N_PSI`` angles: (n_gap, n_pitch, N_PSI, N_ENTRIES)."""
-    scratch = np.zeros((3, N_ENTRIES))
+    ``new_pitches`` and the ``N_PSI`` angles: (n_gap, n_pitch, N_PSI, N_ENTRIES)
+    (one compiled loop, :func:`node_excess`)."""
+    psi = 2.0 * np.pi * np.arange(N_PSI) / N_PSI
     out = np.empty((len(log_gaps), len(new_pitches), N_PSI, N_ENTRIES))
-    for i, lg in enumerate(log_gaps):
-        gap = float(np.exp(lg))
-        for k, pitch in enumerate(new_pitches):
-            for j in range(N_PSI):
-                psi = 2.0 * np.pi * j / N_PSI
-                wall_correction(table, log_gaps, pitches, gap, 1e30, float(pitch),
-                                np.cos(psi), np.sin(psi), scratch)
-                out[i, k, j] = scratch[0]
+    node_excess(table, log_gaps, pitches, np.exp(log_gaps),
+                np.asarray(new_pitches, dtype=float), np.cos(psi), np.sin(psi), out)
     return out
+
+
+@njit(entry=True, cache=True)
+def node_excess(table: FloatArray, log_gaps: FloatArray, pitches: FloatArray,
+                gaps: FloatArray, new_pitches: FloatArray, cos_psi: FloatArray,
+                sin_psi: FloatArray, out: FloatArray) -> None:
+    """:func:`wall_correction` of ``table`` at every clearance ``gaps``, pitch
+    ``new_pitches`` and angle (``cos_psi``, ``sin_psi``) into ``out`` (n_gap, n_pitch,
+    n_psi, N_ENTRIES): the values of a call per node from Python, bit for bit
+    (tests/test_shape_transfer.py)."""
+    scratch = np.zeros((3, N_ENTRIES))
+    for i in range(gaps.shape[0]):
+        for k in range(new_pitches.shape[0]):
+            for j in range(cos_psi.shape[0]):
+                wall_correction(table, log_gaps, pitches, gaps[i], 1e30, new_pitches[k],
+                                cos_psi[j], sin_psi[j], scratch)
+                for e in range(N_ENTRIES):
+                    out[i, k, j, e] = scratch[0, e]
 
 
 def project_excess(corr: FloatArray) -> FloatArray:
