@@ -245,3 +245,40 @@ def test_compiled_node_loop_equals_the_call_per_node():
                     ref[i, k, j] = scratch[0]
         assert np.array_equal(table_entries(src.table, src.log_gaps, src.pitches, new_pitches),
                               ref)
+
+
+def test_refined_free_space_solve_equals_the_double_precision_one():
+    """The carried shape's free-space reference solved by mixed-precision refinement
+    (``refined``) gives the double-precision LU's ``K`` and ``p`` to 1e-12 (normalised by
+    the diagonal; measured 5e-14) at random shapes about both shipped ones."""
+    from mtbsim.physics.hydro.stokeslet_swimmer import extrapolated_problem
+
+    rng = np.random.default_rng(5)
+    shipped = list(envelope.shipped_geometries().values())
+    for i in range(4):
+        g0 = shipped[i % len(shipped)]
+        g = dict(g0, a=g0["a"] * rng.uniform(0.8, 1.2), b=g0["b"] * rng.uniform(0.9, 1.1),
+                 length=g0["length"] * rng.uniform(0.8, 1.2))
+        (K0, p0), (K1, p1) = (
+            extrapolated_problem(**g, R=np.eye(3), centre=np.zeros(3), phase=0.0, z_wall=0.0,
+                                 wall=False, viscosity=1.0, resolution=6, refined=refined)
+            for refined in (False, True))
+        S = np.sqrt(np.diag(K0))
+        assert np.abs((K1 - K0) / np.outer(S, S)).max() < 1e-12
+        assert np.abs(p1 - p0).max() < 1e-12 * np.abs(p0).max()
+
+
+def test_refined_solve_falls_back_where_single_precision_fails():
+    """A matrix too ill-conditioned for the single-precision LU (condition 1e12) is
+    solved by the double-precision one: the same answer as ``numpy.linalg.solve``."""
+    from mtbsim.physics.hydro.stokeslet_swimmer import refined_solve
+
+    rng = np.random.default_rng(2)
+    U, _ = np.linalg.qr(rng.normal(size=(60, 60)))
+    V, _ = np.linalg.qr(rng.normal(size=(60, 60)))
+    A = U @ np.diag(np.logspace(0, -12, 60)) @ V.T
+    rhs = rng.normal(size=(60, 3))
+    assert np.array_equal(refined_solve(A, rhs), np.linalg.solve(A, rhs))
+    well = rng.normal(size=(60, 60)) + 20.0 * np.eye(60)
+    x = refined_solve(well, rhs)
+    assert np.abs(well @ x - rhs).max() < 1e-12 * np.abs(rhs).max()

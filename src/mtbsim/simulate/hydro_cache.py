@@ -247,10 +247,12 @@ def free_samples(geometry: dict, resolution: int) -> np.ndarray:
     """The reference's tail-frame ``K`` and ``p`` in free space (unit viscosity, SI),
     (1, 42) as :func:`node_samples` lays them out: one angle, for in free space the
     tail frame's values do not depend on it (the ``N_PSI`` samples of the table's
-    free-space job agree to 1e-15, measured for MSR-1)."""
+    free-space job agree to 1e-15, measured for MSR-1). Solved by mixed-precision
+    refinement (``refined``: half the time of the double-precision solve, its values
+    to ~1e-13, tests/test_shape_transfer.py)."""
     K, prop = extrapolated_problem(**geometry, R=np.eye(3), centre=np.zeros(3), phase=0.0,
                                    z_wall=0.0, wall=False, viscosity=1.0,
-                                   resolution=resolution)
+                                   resolution=resolution, refined=True)
     Kt, pt = tail_frame_samples(K, prop, 0.0, 0.0)
     return np.concatenate(((0.5 * (Kt + Kt.T)).ravel(), pt))[None, :]
 

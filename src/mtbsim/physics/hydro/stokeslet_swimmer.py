@@ -30,10 +30,42 @@ def segments_for(length: float, pitch: float, segments_per_turn: int) -> int:
     return max(4, int(np.ceil(segments_per_turn * length / pitch)))
 
 
+REFINED_TOLERANCE = 1e-12
+"""Largest residual of :func:`refined_solve`, relative to each right-hand side's largest
+entry (the double-precision LU leaves ~1e-15; at 1e-12 the solutions agree to ~1e-13)."""
+MAX_REFINEMENTS = 6
+"""Refinement steps before :func:`refined_solve` falls back to the double-precision LU."""
+
+
+def refined_solve(A: FloatArray, rhs: FloatArray) -> FloatArray:
+    """``A^-1 rhs`` by mixed-precision iterative refinement (as LAPACK's ``dsgesv``).
+
+    The LU factorisation, the cost, is taken in single precision (half the time of
+    double's on the development machine); the solution is then corrected in double
+    precision with the residual ``rhs - A x`` until every column's is below
+    :data:`REFINED_TOLERANCE` of that column's scale (one or two steps for the
+    reference's collocation matrices, condition number ~1e8, measured). Where it does not
+    converge in :data:`MAX_REFINEMENTS` steps (the single-precision LU too inaccurate,
+    or the matrix singular), the double-precision solve of :func:`numpy.linalg.solve`.
+    """
+    from scipy.linalg import lu_factor, lu_solve
+
+    # the C-ordered copy is A^T in LAPACK's (Fortran) order: factor that, solve transposed
+    lu = lu_factor(A.astype(np.float32).T, overwrite_a=True, check_finite=False)
+    x = lu_solve(lu, rhs.astype(np.float32), trans=1, check_finite=False).astype(np.float64)
+    scale = REFINED_TOLERANCE * np.abs(rhs).max(axis=0)
+    for _ in range(MAX_REFINEMENTS):
+        r = rhs - A @ x
+        if np.all(np.abs(r).max(axis=0) <= scale):
+            return x
+        x += lu_solve(lu, r.astype(np.float32), trans=1, check_finite=False)
+    return np.linalg.solve(A, rhs)
+
+
 def swimmer_problem(
     a: float, b: float, helix_radius: float, pitch: float, length: float, filament_radius: float,
     chirality: float, R: FloatArray, centre: FloatArray, phase: float, z_wall: float, wall: bool,
-    viscosity: float, n_rings: int, segments_per_turn: int,
+    viscosity: float, n_rings: int, segments_per_turn: int, refined: bool = False,
 ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
     """Head and flagellum as one rigid-body problem, the head-tail interaction included.
 
@@ -59,6 +91,9 @@ def swimmer_problem(
         Pa s.
     n_rings, segments_per_turn : int
         Resolution of the head (:func:`spheroid_surface`) and of the flagellum.
+    refined : bool
+        Solve by :func:`refined_solve` (single-precision LU refined in double, half the
+        time; the same solution to ~1e-13) instead of the double-precision LU.
 
     Returns
     -------
@@ -89,10 +124,8 @@ def swimmer_problem(
     w = collocation_sites(points, nodes, sites)
     rhs = np.zeros((3 * n, 7))
     rigid_rhs(sites, centre, rhs)
-    axis = R[:, 0]
-    for m in range(n_p, n):
-        rhs[3 * m:3 * m + 3, 6] = np.cross(axis, sites[m] - centre)
-    f = np.linalg.solve(A, rhs)
+    rhs[3 * n_p:, 6] = np.cross(R[:, 0], sites[n_p:] - centre).ravel()
+    f = refined_solve(A, rhs) if refined else np.linalg.solve(A, rhs)
     head = np.empty((6, 7))
     tail = np.empty((6, 7))
     wrenches(sites, w, centre, f, 0, n_p, head)
@@ -112,19 +145,21 @@ RESOLUTION_STEP = 2
 def extrapolated_problem(a: float, b: float, helix_radius: float, pitch: float, length: float,
                          filament_radius: float, chirality: float, R: FloatArray,
                          centre: FloatArray, phase: float, z_wall: float, wall: bool,
-                         viscosity: float, resolution: int) -> tuple[FloatArray, FloatArray]:
+                         viscosity: float, resolution: int,
+                         refined: bool = False) -> tuple[FloatArray, FloatArray]:
     """``(K, prop)`` of :func:`swimmer_problem` extrapolated in the resolution.
 
     Richardson extrapolation from ``n`` and ``n2 = n + RESOLUTION_STEP`` with the
     error ``~ n^-p`` (:data:`CONVERGENCE_ORDER`):
     ``X = X_n2 + (X_n2 - X_n) n^p / (n2^p - n^p)``. Where the extrapolated resistance
     would not be positive definite (not seen) the finer solve is returned.
+    ``refined``: both solves by :func:`refined_solve` (:func:`swimmer_problem`).
     """
     out = []
     for n in (resolution, resolution + RESOLUTION_STEP):
         K, prop, _, _ = swimmer_problem(a, b, helix_radius, pitch, length, filament_radius,
                                         chirality, R, centre, phase, z_wall, wall, viscosity,
-                                        n, 2 * n)
+                                        n, 2 * n, refined)
         out.append((0.5 * (K + K.T), prop))
     (K1, p1), (K2, p2) = out
     n1, n2 = float(resolution), float(resolution + RESOLUTION_STEP)
