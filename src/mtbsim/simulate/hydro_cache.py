@@ -12,6 +12,7 @@ reader never sees half a table; a file that cannot be read is rebuilt.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import logging
@@ -340,14 +341,20 @@ def transferred(geometry: dict, resolution: int, correct: bool = False,
     correction = _correction(geometry, resolution, sources, workers) if correct else None
     table = transferred_table([(w, tuple(src), g) for w, src, g in sources], geometry,
                               pitches, free, TRANSFER_MODE, correction)
-    out = HydroTable(table, free, sources[0][1].log_gaps, pitches)
+    out = HydroTable(table, free, sources[0][1].log_gaps.copy(), pitches)
     _write(path, out)
     return out
 
 
 def _shipped(geometry: dict, resolution: int) -> HydroTable | None:
-    shipped = (resources.files("mtbsim") / "hydro_tables"
-               / f"{table_key(geometry, resolution)}.npz")
+    """The shipped table of a shipped shape (read once per process: every carried
+    shape reads its sources'; the arrays are shared, never written)."""
+    return _shipped_named(f"{table_key(geometry, resolution)}.npz")
+
+
+@functools.lru_cache(maxsize=16)
+def _shipped_named(name: str) -> HydroTable | None:
+    shipped = resources.files("mtbsim") / "hydro_tables" / name
     if shipped.is_file():
         with resources.as_file(shipped) as p:
             return _read(p)
