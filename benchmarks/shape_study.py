@@ -5,7 +5,8 @@ the head's semi-major axis and the tail length (each ±20 %, every run a new sha
 table carried with ``hydro.new_shape = --mode`` from an empty cache), against the same
 study at fixed shape (the magnetic moment drawn instead), on a local cluster of
 ``--workers`` processes. Population: ``--cells`` cells varying the same two lengths
-(one process). Prints the wall times and the per-run overhead of the tables.
+(one process). Prints the wall times and the per-run overhead of the tables, in wall
+time and in the workers' CPU time (each run's ``cpu_time_s``).
 ``python benchmarks/shape_study.py [-n 40] [--mode carry] [--cells 20]``.
 """
 
@@ -39,7 +40,7 @@ def main():
     from mtbsim.app.run.population import simulate_population
     from mtbsim.app.studies import run_study
 
-    times = {}
+    times, cpu = {}, {}
     for shape in (False, True):
         out = Path(tempfile.mkdtemp(prefix="mtbsim-shape-study-out-"))
         t0 = time.perf_counter()
@@ -47,10 +48,14 @@ def main():
                         workers=args.workers, progress=False, analyse=False)
         times[shape] = time.perf_counter() - t0
         ok = int((res.runs["status"] == "ok").sum())
+        cpu[shape] = float(res.runs["cpu_time_s"].mean())
         print(f"study, {'shape varied' if shape else 'fixed shape '}: {args.n} runs of "
-              f"{args.duration} s, {ok} ok, {times[shape]:.1f} s on {args.workers} workers")
+              f"{args.duration} s, {ok} ok, {times[shape]:.1f} s on {args.workers} workers "
+              f"(a run {cpu[shape]:.3f} s of a worker's CPU, mean)")
     print(f"ratio {times[True] / times[False]:.2f}; overhead per new shape "
-          f"{(times[True] - times[False]) * args.workers / args.n:.2f} s of one worker")
+          f"{(times[True] - times[False]) * args.workers / args.n:.2f} s of one worker, "
+          f"{cpu[True] - cpu[False]:.3f} s of its CPU (the runs' thread time: less "
+          f"sensitive to the machine's other load)")
     vary = {"swimmer.head_semi_major": {"low": 0.8, "high": 1.2, "relative": True},
             "swimmer.tail_length": {"low": 0.8, "high": 1.2, "relative": True}}
     sc = load_scenario("msr1-wall", **{"simulation.duration": args.duration,
