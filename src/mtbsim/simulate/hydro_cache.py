@@ -12,6 +12,7 @@ reader never sees half a table; a file that cannot be read is rebuilt.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import logging
@@ -247,10 +248,12 @@ def free_samples(geometry: dict, resolution: int) -> np.ndarray:
     """The reference's tail-frame ``K`` and ``p`` in free space (unit viscosity, SI),
     (1, 42) as :func:`node_samples` lays them out: one angle, for in free space the
     tail frame's values do not depend on it (the ``N_PSI`` samples of the table's
-    free-space job agree to 1e-15, measured for MSR-1)."""
+    free-space job agree to 1e-15, measured for MSR-1). Solved by mixed-precision
+    refinement (``refined``: half the time of the double-precision solve, its values
+    to ~1e-13, tests/test_shape_transfer.py)."""
     K, prop = extrapolated_problem(**geometry, R=np.eye(3), centre=np.zeros(3), phase=0.0,
                                    z_wall=0.0, wall=False, viscosity=1.0,
-                                   resolution=resolution)
+                                   resolution=resolution, refined=True)
     Kt, pt = tail_frame_samples(K, prop, 0.0, 0.0)
     return np.concatenate(((0.5 * (Kt + Kt.T)).ravel(), pt))[None, :]
 
@@ -338,14 +341,20 @@ def transferred(geometry: dict, resolution: int, correct: bool = False,
     correction = _correction(geometry, resolution, sources, workers) if correct else None
     table = transferred_table([(w, tuple(src), g) for w, src, g in sources], geometry,
                               pitches, free, TRANSFER_MODE, correction)
-    out = HydroTable(table, free, sources[0][1].log_gaps, pitches)
+    out = HydroTable(table, free, sources[0][1].log_gaps.copy(), pitches)
     _write(path, out)
     return out
 
 
 def _shipped(geometry: dict, resolution: int) -> HydroTable | None:
-    shipped = (resources.files("mtbsim") / "hydro_tables"
-               / f"{table_key(geometry, resolution)}.npz")
+    """The shipped table of a shipped shape (read once per process: every carried
+    shape reads its sources'; the arrays are shared, never written)."""
+    return _shipped_named(f"{table_key(geometry, resolution)}.npz")
+
+
+@functools.lru_cache(maxsize=16)
+def _shipped_named(name: str) -> HydroTable | None:
+    shipped = resources.files("mtbsim") / "hydro_tables" / name
     if shipped.is_file():
         with resources.as_file(shipped) as p:
             return _read(p)
