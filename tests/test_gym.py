@@ -19,6 +19,7 @@ import pytest
 gym = pytest.importorskip("gymnasium")
 
 from mtbsim.gym import PathFollowEnv, SteerEnv  # noqa: E402  (registers the envs)
+from mtbsim.simulate.plant_batch import N_READ, R_ENERGY  # noqa: E402
 
 SHORT = {"simulation.duration": 0.05}
 IDS = ["mtbsim/Steer-v0", "mtbsim/PathFollow-v0"]
@@ -149,9 +150,11 @@ def test_the_energy_term_never_pays(monkeypatch):
     """A regenerating motor (negative energy) earns nothing: reward <= 0."""
     env = SteerEnv(overrides=SHORT)
     env.reset(seed=0)
-    aligned = (np.zeros(2), np.zeros(2))  # no heading error, the magnet over the cell
-    terms = env._terms(*aligned, energy=np.array([-5.0, 2.0]))
-    np.testing.assert_array_equal(terms.sum(axis=0), [0.0, 2.0 * env.reward_weights.energy])
+    rows = np.zeros((2, N_READ))  # no heading error, the magnet over the cell
+    rows[:, R_ENERGY] = -5.0, 2.0
+    _, reward, terms, *_ = env._outcomes(rows)
+    np.testing.assert_array_equal(reward, [0.0, -2.0 * env.reward_weights.energy])
+    np.testing.assert_array_equal(terms[2], [0.0, 2.0 * env.reward_weights.energy])
 
 
 def test_a_cold_kernel_cache_is_announced_through_logging(monkeypatch, caplog):

@@ -17,6 +17,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv, VecMonitor
 
 import mtbsim.gym  # noqa: F401
 from mtbsim.gym_sb3 import SB3VecEnv
+from mtbsim.simulate.plant_batch import N_READ, R_ENERGY
 
 SHORT = {"simulation.duration": 0.03}  # 3 periods: episodes end within the tests
 
@@ -62,7 +63,9 @@ def test_the_adapter_returns_what_dummy_vec_env_returns(env_id):
         ended += int(a[2].sum())
     assert ended >= n  # the comparison crossed autoresets
     assert ours.get_attr("action_scale") == [np.pi / 2] * n
-    terms = ours.env_method("_terms", np.zeros(1), np.zeros(1), np.ones(1), indices=0)[0]
+    rows = np.zeros((1, N_READ))
+    rows[0, R_ENERGY] = 1.0  # 1 J spent, nothing else: the energy weight's cost
+    terms = ours.env_method("_outcomes", rows, indices=0)[0][2]
     assert terms.sum() == ours.envs[0].reward_weights.energy
     ours.close()
 

@@ -80,26 +80,13 @@ from numpy.typing import ArrayLike, NDArray
 from mtbsim.app.config.loading import load_scenario
 from mtbsim.app.run.plant import Plant
 from mtbsim.simulate.plant_batch import (
-    R_COMPLETE_TIME,
-    R_DONE,
     R_ENERGY,
-    R_GUIDE_CROSS,
-    R_LOST,
-    R_MAGNET_X,
-    R_MAGNET_Y,
-    R_MONITOR_CROSS,
     R_ORIENTATION,
-    R_POSE_X,
-    R_POSE_Y,
-    R_POSE_YAW,
     R_POSITION,
-    R_REFERENCE,
     R_TIME,
     R_YAW,
-    R_YAW_CURRENT,
-    R_YAW_JOINT,
-    R_YAW_RATE,
     PlantBatch,
+    agent_outcomes,
 )
 
 __all__ = ["FAST_PLANT", "PathFollowEnv", "SteerEnv"]
@@ -144,6 +131,9 @@ class SteerEnv(gym.Env):
     """
 
     metadata = {"render_modes": ["rgb_array"]}  # noqa: RUF012 (Gymnasium's attribute)
+    _path = False
+    """Whether the observation's last entry, the distance of the reward and the end are
+    the path's (PathFollow-v0; :func:`~mtbsim.simulate.plant_batch.agent_outcomes`)."""
     action_scale = np.pi / 2
     """The magnet's yaw offset, rad, of the action 1 (the action ``a`` in [-1, 1] sets
     the offset ``a π/2``)."""
@@ -175,7 +165,8 @@ class SteerEnv(gym.Env):
         self.plant = Plant(self.scenario, size_factor=size)
         self._batch = None  # the plant in a batch of one (PlantBatch), from reset
         self._delta = np.zeros(1)
-        self.reward_weights = self.scenario.control.reward
+        self.reward_weights = w = self.scenario.control.reward
+        self._weights = np.array([w.heading, w.position, w.energy])
         self.action_space = spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
         self.metadata = {**self.metadata, "render_fps": round(1.0 / self.plant.period)}
         c, motor = self.scenario.control, self.scenario.arm.motor
@@ -213,7 +204,7 @@ class SteerEnv(gym.Env):
             self._batch.refresh(0)
         rows = self._batch.rows
         self._batch.read(0)
-        return self._observations(rows)[0], {"time": self.plant.time, **info}
+        return self._outcomes(rows[0:1])[0][0], {"time": self.plant.time, **info}
 
     def _drawn_scenario(self, drawn: dict) -> tuple:
         """The scenario and cell size factor of the values ``drawn`` for ``vary``'s keys
@@ -242,21 +233,21 @@ class SteerEnv(gym.Env):
         self._batch.step(_FIRST, delta)
         self._batch.count_period(_FIRST)
         rows = self._batch.rows
-        obs, reward, terms, terminated, truncated = self._outcomes(rows, delta)
+        obs, reward, terms, terminated, truncated = self._outcomes(rows)
         return obs[0], float(reward[0]), bool(terminated[0]), bool(truncated[0]), \
             self._step_info(rows[0], float(delta[0]), terms[:, 0])
 
-    def _outcomes(self, rows: np.ndarray, delta: np.ndarray) -> tuple:
+    def _outcomes(self, rows: np.ndarray) -> tuple:
         """Observations (n, 6), rewards (n,), cost terms (3, n), terminated and
         truncated (n,) of read rows ``rows`` (:class:`~mtbsim.simulate.plant_batch.
-        PlantBatch`'s) after a period, the same operations for one environment or
-        many (the vector environment's rows are computed as the single one's)."""
-        terms = self._terms(rows[:, R_REFERENCE] - rows[:, R_POSE_YAW],
-                            self._distances2(rows), rows[:, R_ENERGY])
-        reward = -(terms[0] + terms[1] + terms[2])
-        terminated = self._terminated(rows)
-        truncated = (rows[:, R_DONE] != 0.0) & ~terminated
-        return self._observations(rows), reward, terms, terminated, truncated
+        PlantBatch`'s) after a period, by one compiled function for one environment
+        or many (:func:`~mtbsim.simulate.plant_batch.agent_outcomes`)."""
+        n = rows.shape[0]
+        obs = np.empty((n, 6), dtype=np.float32)
+        terms, reward, ended = np.empty((3, n)), np.empty(n), np.empty((2, n), dtype=bool)
+        agent_outcomes(rows, self._path, self._low, self._high, self._weights,
+                       self.plant.period, obs, terms, reward, ended)
+        return obs, reward, terms, ended[0], ended[1]
 
     def _step_info(self, row: np.ndarray, delta: float, terms: np.ndarray) -> dict:
         """A step's ``info`` from its read row, yaw offset and cost terms."""
@@ -267,37 +258,6 @@ class SteerEnv(gym.Env):
                 "energy_J": float(row[R_ENERGY]), "magnet_yaw_offset_rad": delta,
                 "action_scale_rad": self.action_scale, "cost_heading": float(terms[0]),
                 "cost_position": float(terms[1]), "cost_energy": float(terms[2])}
-
-    def _observations(self, rows: np.ndarray) -> np.ndarray:
-        """The observation vectors (n, 6) of read rows (the module's entries, clipped to
-        the observation space)."""
-        ref, yaw = rows[:, R_REFERENCE], rows[:, R_POSE_YAW]
-        vec = np.empty((rows.shape[0], 6), dtype=np.float32)
-        vec[:, 0] = _wrap(ref - yaw)
-        vec[:, 1] = _wrap(yaw)
-        vec[:, 2] = _wrap(rows[:, R_YAW_JOINT] - yaw)
-        vec[:, 3] = rows[:, R_YAW_RATE]
-        vec[:, 4] = rows[:, R_YAW_CURRENT]
-        vec[:, 5] = self._last_entries(rows)
-        return np.minimum(np.maximum(vec, self._low, out=vec), self._high, out=vec)
-
-    def _last_entries(self, rows: np.ndarray) -> np.ndarray:
-        """The observation's last entry: the heading reference (wrapped)."""
-        return _wrap(rows[:, R_REFERENCE])
-
-    def _distances2(self, rows: np.ndarray) -> np.ndarray:
-        """The reward's squared distance: magnet to observed cell, m²."""
-        ex = rows[:, R_POSE_X] - rows[:, R_MAGNET_X]
-        ey = rows[:, R_POSE_Y] - rows[:, R_MAGNET_Y]
-        return ex * ex + ey * ey
-
-    def _terms(self, heading_error: np.ndarray, distance2: np.ndarray,
-               energy: np.ndarray) -> np.ndarray:
-        """The period's cost terms (3, n): heading, position, energy (``info``'s
-        ``cost_heading``, ``cost_position``, ``cost_energy``)."""
-        w, T = self.reward_weights, self.plant.period
-        return np.stack([w.heading * heading_error**2 * T, w.position * distance2 * T,
-                         w.energy * np.maximum(energy, 0.0)])
 
     def render(self) -> NDArray[np.uint8] | None:
         """With ``render_mode="rgb_array"``: a top view (:data:`RENDER_SIZE` pixels
@@ -317,11 +277,6 @@ class SteerEnv(gym.Env):
         _dot(image, cell, (255, 255, 255))
         return image
 
-    def _terminated(self, rows: np.ndarray) -> np.ndarray:
-        """Whether each read row's episode has ended (the cell lost)."""
-        return rows[:, R_LOST] != 0.0
-
-
 class PathFollowEnv(SteerEnv):
     """Path following through the magnet's yaw (``mtbsim/PathFollow-v0``).
 
@@ -338,6 +293,7 @@ class PathFollowEnv(SteerEnv):
     """
 
     default_overrides = {}  # noqa: RUF012  (path-square has its noise)
+    _path = True
 
     def __init__(self, scenario: str | Path = "path-square", overrides: dict | None = None,
                  render_mode: str | None = None, yaw_spread: float = np.pi / 6,
@@ -353,21 +309,6 @@ class PathFollowEnv(SteerEnv):
         high[5] = np.float32(10.0 * look_ahead + 1e-3)
         self.observation_space = spaces.Box(-high, high, dtype=np.float32)
         self.observation_scale[5] = look_ahead
-
-    def _last_entries(self, rows: np.ndarray) -> np.ndarray:
-        """The observation's last entry: the guidance's cross-track distance, on the
-        estimate."""
-        return rows[:, R_GUIDE_CROSS]
-
-    def _distances2(self, rows: np.ndarray) -> np.ndarray:
-        """The reward's squared distance: the truth's cross-track distance, m²."""
-        cross = rows[:, R_MONITOR_CROSS]
-        return cross * cross
-
-    def _terminated(self, rows: np.ndarray) -> np.ndarray:
-        # lost or path complete
-        return (rows[:, R_LOST] != 0.0) | (rows[:, R_COMPLETE_TIME] >= 0.0)
-
 
 _FIRST = np.zeros(1, dtype=np.int64)
 """The single environment's plant in its batch of one."""
@@ -448,11 +389,6 @@ def _dot(image: np.ndarray, point: np.ndarray, colour: tuple) -> None:
     """Draw a 3-pixel square at ``point`` (m)."""
     row, col = _pixel(point.reshape(2, 1))
     image[max(row[0] - 1, 0):row[0] + 2, max(col[0] - 1, 0):col[0] + 2] = colour
-
-
-def _wrap(angle: float) -> float:
-    """``angle`` wrapped to [-pi, pi), rad."""
-    return (angle + np.pi) % (2.0 * np.pi) - np.pi
 
 
 def _single_cell(scenario, overrides: dict):

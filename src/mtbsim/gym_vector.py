@@ -192,7 +192,7 @@ class PlantVectorEnv(VectorEnv):
         self._step_plants(which, delta)
         self._batch.count_period(which)
         rows = self._batch.rows[which]
-        obs, reward, terms, terminated, truncated = first._outcomes(rows, delta[which])
+        obs, reward, terms, terminated, truncated = first._outcomes(rows)
         self._obs[which] = obs
         rewards = np.zeros(self.num_envs)
         ended = np.zeros(self.num_envs, dtype=bool)

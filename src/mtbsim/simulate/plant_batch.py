@@ -178,6 +178,52 @@ def read_resolved(items, i: int, consts: FloatArray, row: FloatArray) -> None:
     _read(item[0], item[5], item[9], item[12], item[13], consts, 0.0, row)
 
 
+@njit(cache=True, error_model="numpy")
+def _wrap(angle: float) -> float:
+    """``angle`` wrapped to [-pi, pi), rad."""
+    return (angle + np.pi) % (2.0 * np.pi) - np.pi
+
+
+@njit(entry=True, cache=True, error_model="numpy")
+def agent_outcomes(rows: FloatArray, path: bool, low: np.ndarray, high: np.ndarray,
+                   weights: FloatArray, period: float, obs: np.ndarray, terms: FloatArray,
+                   reward: FloatArray, ended: np.ndarray) -> None:
+    """What the Gymnasium environments (:mod:`mtbsim.gym`) return for read rows
+    ``rows`` (n, :data:`N_READ`) after a period, written into ``obs`` (n, 6) float32,
+    ``terms`` (3, n), ``reward`` (n,) and ``ended`` (2, n) bool.
+
+    The observation ``[e, ψ̂, θ_3 − ψ̂, θ̇_3, I_3, last]`` (angles wrapped to [-π, π),
+    float32, clipped to ``[low, high]``), with ``e = ψ_ref − ψ̂`` and ``last`` the wrapped
+    reference (Steer-v0) or the guidance's cross-track distance (``path``:
+    PathFollow-v0); the cost terms ``w_θ e² T``, ``w_p d² T``, ``w_E max(E, 0)``
+    (``weights`` ``[w_θ, w_p, w_E]``, ``T`` the period, ``d`` the magnet's distance
+    from the observed cell, or with ``path`` the true cross-track distance; ``E`` the
+    period's energy) and the reward, minus their sum; ``ended``: terminated (the cell
+    lost, or with ``path`` the path complete) and truncated (the run done otherwise).
+    """
+    for k in range(rows.shape[0]):
+        r = rows[k]
+        ref, yaw = r[R_REFERENCE], r[R_POSE_YAW]
+        last = r[R_GUIDE_CROSS] if path else _wrap(ref)
+        values = (_wrap(ref - yaw), _wrap(yaw), _wrap(r[R_YAW_JOINT] - yaw), r[R_YAW_RATE],
+                  r[R_YAW_CURRENT], last)
+        for j in range(6):
+            obs[k, j] = min(max(np.float32(values[j]), low[j]), high[j])
+        if path:
+            distance2 = r[R_MONITOR_CROSS] * r[R_MONITOR_CROSS]
+        else:
+            ex, ey = r[R_POSE_X] - r[R_MAGNET_X], r[R_POSE_Y] - r[R_MAGNET_Y]
+            distance2 = ex * ex + ey * ey
+        e = ref - yaw
+        terms[0, k] = weights[0] * e * e * period
+        terms[1, k] = weights[1] * distance2 * period
+        terms[2, k] = weights[2] * max(r[R_ENERGY], 0.0)
+        reward[k] = -(terms[0, k] + terms[1, k] + terms[2, k])
+        terminated = r[R_LOST] != 0.0 or (path and r[R_COMPLETE_TIME] >= 0.0)
+        ended[0, k] = terminated
+        ended[1, k] = r[R_DONE] != 0.0 and not terminated
+
+
 @njit(entry=True, cache=True)
 def _new_items(item):
     items = List()
