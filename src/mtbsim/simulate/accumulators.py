@@ -10,6 +10,8 @@ read-out (``simulate/closed_loop_sim.py`` or ``simulate/rig.py``); nothing else
 renumbers.
 """
 
+from mtbsim.physics.jit import njit
+
 N_JOINTS = 3
 """Joints of the arm, ``[d1, d2, theta3]``: the width of a per-joint entry."""
 
@@ -115,3 +117,11 @@ N_RIG = 16
 def per_joint(first: int) -> slice:
     """The slice of the per-joint entry that starts at ``first`` (``M_ON_TIME`` ...)."""
     return slice(first, first + N_JOINTS)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def drawn_energy(acc):
+    """The energy the three drives have drawn so far, J: the per-joint accumulators
+    ``acc[per_joint(M_ENERGY_IN)]`` summed in the joint order (``np.sum``'s order for
+    three values)."""
+    return acc[M_ENERGY_IN] + acc[M_ENERGY_IN + 1] + acc[M_ENERGY_IN + 2]

@@ -24,7 +24,7 @@ from mtbsim.control.commands import CTRL_DRIVE, CommandError, command_shape_erro
 from mtbsim.control.reference import reference_eval
 from mtbsim.physics.dh import ppr_ik_apply
 from mtbsim.simulate import closed_loop
-from mtbsim.simulate.accumulators import M_ENERGY_IN, M_TIME, RIG_LOST, per_joint
+from mtbsim.simulate.accumulators import M_TIME, RIG_LOST, drawn_energy
 from mtbsim.simulate.loops import ClosedLoop
 from mtbsim.simulate.rig import rig_heading
 from mtbsim.simulate.series import CLOSED_LOOP_SERIES, RIG_SERIES, make_buffers
@@ -190,10 +190,10 @@ class Plant:
             self.clipped += int(np.count_nonzero(clipped != command))
             command = clipped
         S.command[:] = command
-        energy0 = _drawn(S.acc)
+        energy0 = drawn_energy(S.acc)
         self._advance_to(min(int(S.step[0]) + self.steps_per_period, self.n_steps))
         self.periods += 1
-        return _drawn(S.acc) - energy0
+        return drawn_energy(S.acc) - energy0
 
     def _check_running(self) -> None:
         if self.loop is None:
@@ -301,14 +301,6 @@ class Plant:
         self.spec.R_mag[:] = state.R_mag
         self.clipped, self.periods = state.clipped, state.periods
         self._chunk_rows = 0
-
-
-def _drawn(acc: np.ndarray) -> float:
-    """The energy the three drives have drawn so far, J: the sum of the metric
-    accumulators ``acc[per_joint(M_ENERGY_IN)]``, in ``np.sum``'s order, without its
-    call."""
-    d1, d2, theta3 = acc[per_joint(M_ENERGY_IN)]
-    return float(d1) + float(d2) + float(theta3)
 
 
 def _entry_point(dispatcher, args):

@@ -30,7 +30,7 @@ from mtbsim.control.reference import reference_eval
 from mtbsim.physics.jit import njit
 from mtbsim.physics.typing import FloatArray
 from mtbsim.simulate import closed_loop, closed_loop_averaged
-from mtbsim.simulate.accumulators import M_ENERGY_IN, RIG_COMPLETE_TIME, RIG_LOST
+from mtbsim.simulate.accumulators import RIG_COMPLETE_TIME, RIG_LOST, drawn_energy
 from mtbsim.simulate.plant import Plant
 from mtbsim.simulate.rig import rig_heading
 
@@ -51,22 +51,9 @@ N_CONSTS = 4
 """Columns of a plant's constants row: swimmer steps per period, steps of the run,
 the swimmer step (s), 1 when the reference is a function of time."""
 
-S_AVERAGED, S_ARM, S_RIG, S_RIG_STATE = 5, 10, 12, 13
-"""Positions of the magnet's field spec (``spec``), the arm, the rig and the rig's
-state in an item (the kernel's arguments less the target), either kernel: the
-resolved kernel's item has them at the same places (``spec`` 5, ``A`` 9, ``R`` 12,
-``RS`` 13: :data:`S_ARM_RESOLVED`)."""
-S_ARM_RESOLVED = 9
-
-
-@njit(cache=True, error_model="numpy")
-def _drawn(acc: FloatArray) -> float:
-    """The energy the three drives have drawn so far, J (``Plant``'s order)."""
-    return acc[M_ENERGY_IN] + acc[M_ENERGY_IN + 1] + acc[M_ENERGY_IN + 2]
-
-
 @njit(cache=True, error_model="numpy")
 def _done(S, RS, n_steps: int) -> bool:
+    """Whether a plant's run is complete (``n_steps`` reached) or its cell lost."""
     return S.step[0] >= n_steps or RS.acc[RIG_LOST] != 0.0
 
 
@@ -132,13 +119,13 @@ def step_averaged(items, which: np.ndarray, delta: FloatArray, consts: FloatArra
         if not _command(S, RS, delta[i]):
             status[i] = 2
             continue
-        e0 = _drawn(S.acc)
+        e0 = drawn_energy(S.acc)
         target = min(S.step[0] + int(consts[i, C_STEPS_PER_PERIOD]), n_steps)
         _, reached = closed_loop_averaged.advance(S, target, every, H, m, steps, spec,
                                                   spec_end, P, Hm, W, A, N, R, RS, out,
                                                   rig_out, X)
         status[i] = 0 if reached else 3
-        _read(S, spec, A, R, RS, consts[i], _drawn(S.acc) - e0, rows[i])
+        _read(S, spec, A, R, RS, consts[i], drawn_energy(S.acc) - e0, rows[i])
 
 
 @njit(entry=True, cache=True, error_model="numpy", nogil=True)
@@ -156,26 +143,26 @@ def step_resolved(items, which: np.ndarray, delta: FloatArray, consts: FloatArra
         if not _command(S, RS, delta[i]):
             status[i] = 2
             continue
-        e0 = _drawn(S.acc)
+        e0 = drawn_energy(S.acc)
         target = min(S.step[0] + int(consts[i, C_STEPS_PER_PERIOD]), n_steps)
         _, reached = closed_loop.advance(S, target, every, H, m, phase0, spec, spec_end,
                                          P, ws, A, N, Nw, R, RS, out, rig_out)
         status[i] = 0 if reached else 3
-        _read(S, spec, A, R, RS, consts[i], _drawn(S.acc) - e0, rows[i])
+        _read(S, spec, A, R, RS, consts[i], drawn_energy(S.acc) - e0, rows[i])
 
 
 @njit(entry=True, cache=True, error_model="numpy", nogil=True)
 def read_averaged(items, i: int, consts: FloatArray, row: FloatArray) -> None:
     """Read plant ``items[i]`` (phase-averaged) into ``row`` (energy 0: no period)."""
-    item = items[i]
-    _read(item[0], item[5], item[10], item[12], item[13], consts, 0.0, row)
+    (S, _, _, _, _, spec, _, _, _, _, A, _, R, RS, _, _, _) = items[i]
+    _read(S, spec, A, R, RS, consts, 0.0, row)
 
 
 @njit(entry=True, cache=True, error_model="numpy", nogil=True)
 def read_resolved(items, i: int, consts: FloatArray, row: FloatArray) -> None:
     """:func:`read_averaged` for a resolved cell's item."""
-    item = items[i]
-    _read(item[0], item[5], item[9], item[12], item[13], consts, 0.0, row)
+    (S, _, _, _, _, spec, _, _, _, A, _, _, R, RS, _, _) = items[i]
+    _read(S, spec, A, R, RS, consts, 0.0, row)
 
 
 @njit(cache=True, error_model="numpy")
