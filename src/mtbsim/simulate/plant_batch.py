@@ -97,6 +97,30 @@ def _command(S, RS, delta: float) -> bool:
     return True
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def _begin(S, RS, consts: FloatArray, delta: float) -> int:
+    """Before a plant's period: its status (1 done, 2 the command not finite: not
+    stepped), or 0 with the command written."""
+    if _done(S, RS, int(consts[C_N_STEPS])):
+        return 1
+    return 0 if _command(S, RS, delta) else 2
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _target(S, consts: FloatArray) -> int:
+    """The swimmer step a plant's period ends at (the run's end at the latest)."""
+    return min(S.step[0] + int(consts[C_STEPS_PER_PERIOD]), int(consts[C_N_STEPS]))
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _end(S, spec, A, R, RS, consts: FloatArray, e0: float, reached: bool, row: FloatArray,
+         status: np.ndarray, i: int) -> None:
+    """After a plant's period: its status (3 where the output buffer filled) and its
+    read, with the energy drawn since ``e0``."""
+    status[i] = 0 if reached else 3
+    _read(S, spec, A, R, RS, consts, drawn_energy(S.acc) - e0, row)
+
+
 @njit(entry=True, cache=True, error_model="numpy", nogil=True)
 def step_averaged(items, which: np.ndarray, delta: FloatArray, consts: FloatArray,
                   rows: FloatArray, status: np.ndarray) -> None:
@@ -112,20 +136,14 @@ def step_averaged(items, which: np.ndarray, delta: FloatArray, consts: FloatArra
         i = which[k]
         (S, every, H, m, steps, spec, spec_end, P, Hm, W, A, N, R, RS, out, rig_out,
          X) = items[i]
-        n_steps = int(consts[i, C_N_STEPS])
-        if _done(S, RS, n_steps):
-            status[i] = 1
-            continue
-        if not _command(S, RS, delta[i]):
-            status[i] = 2
+        status[i] = _begin(S, RS, consts[i], delta[i])
+        if status[i]:
             continue
         e0 = drawn_energy(S.acc)
-        target = min(S.step[0] + int(consts[i, C_STEPS_PER_PERIOD]), n_steps)
-        _, reached = closed_loop_averaged.advance(S, target, every, H, m, steps, spec,
-                                                  spec_end, P, Hm, W, A, N, R, RS, out,
-                                                  rig_out, X)
-        status[i] = 0 if reached else 3
-        _read(S, spec, A, R, RS, consts[i], drawn_energy(S.acc) - e0, rows[i])
+        _, reached = closed_loop_averaged.advance(S, _target(S, consts[i]), every, H, m,
+                                                  steps, spec, spec_end, P, Hm, W, A, N, R,
+                                                  RS, out, rig_out, X)
+        _end(S, spec, A, R, RS, consts[i], e0, reached, rows[i], status, i)
 
 
 @njit(entry=True, cache=True, error_model="numpy", nogil=True)
@@ -136,19 +154,13 @@ def step_resolved(items, which: np.ndarray, delta: FloatArray, consts: FloatArra
         i = which[k]
         (S, every, H, m, phase0, spec, spec_end, P, ws, A, N, Nw, R, RS, out,
          rig_out) = items[i]
-        n_steps = int(consts[i, C_N_STEPS])
-        if _done(S, RS, n_steps):
-            status[i] = 1
-            continue
-        if not _command(S, RS, delta[i]):
-            status[i] = 2
+        status[i] = _begin(S, RS, consts[i], delta[i])
+        if status[i]:
             continue
         e0 = drawn_energy(S.acc)
-        target = min(S.step[0] + int(consts[i, C_STEPS_PER_PERIOD]), n_steps)
-        _, reached = closed_loop.advance(S, target, every, H, m, phase0, spec, spec_end,
-                                         P, ws, A, N, Nw, R, RS, out, rig_out)
-        status[i] = 0 if reached else 3
-        _read(S, spec, A, R, RS, consts[i], drawn_energy(S.acc) - e0, rows[i])
+        _, reached = closed_loop.advance(S, _target(S, consts[i]), every, H, m, phase0,
+                                         spec, spec_end, P, ws, A, N, Nw, R, RS, out, rig_out)
+        _end(S, spec, A, R, RS, consts[i], e0, reached, rows[i], status, i)
 
 
 @njit(entry=True, cache=True, error_model="numpy", nogil=True)
