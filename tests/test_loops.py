@@ -33,9 +33,15 @@ def test_no_caller_but_the_loops_calls_a_run_kernel():
     found = [f"{p.relative_to(SRC)}:{i}" for p in SRC.rglob("*.py")
              if p.name != "loops.py"
              for i, line in enumerate(p.read_text(encoding="utf-8").splitlines(), 1)
-             if KERNEL_CALL.search(line)]
+             if KERNEL_CALL.search(line) and not FORWARDED.search(line)]
     assert found == []
     assert KERNEL_CALL.search("rows, _ = closed_loop.advance(S, n, 1, dt")  # it can fail
+    assert not FORWARDED.search("rows, _ = closed_loop.advance(S, n, 1, dt")
+
+
+FORWARDED = re.compile(r"\.advance\(args\[0\], .+, \*args\[1:\]\)")
+"""A call that forwards a loop's own arguments (``ClosedLoop.arguments``, less the
+target) as they are: ``simulate/plant_batch.py``'s, many plants in one compiled call."""
 
 
 POPULATION_CALL = re.compile(r"\b(?:run_population|PopulationStepper|closed_loop_joints|"

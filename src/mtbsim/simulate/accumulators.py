@@ -11,6 +11,7 @@ renumbers.
 """
 
 from mtbsim.physics.jit import njit
+from mtbsim.physics.typing import FloatArray
 
 N_JOINTS = 3
 """Joints of the arm, ``[d1, d2, theta3]``: the width of a per-joint entry."""
@@ -120,7 +121,7 @@ def per_joint(first: int) -> slice:
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def drawn_energy(acc):
+def drawn_energy(acc: FloatArray) -> float:
     """The energy the three drives have drawn so far, J: the per-joint accumulators
     ``acc[per_joint(M_ENERGY_IN)]`` summed in the joint order (``np.sum``'s order for
     three values)."""

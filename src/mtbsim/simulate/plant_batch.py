@@ -2,8 +2,8 @@
 
 A :class:`PlantBatch` holds plants (:class:`~mtbsim.simulate.plant.Plant`, the
 "magnet" command level) of one scenario's structure. :meth:`PlantBatch.step` gives
-each plant of a list the command "stay over the observed cell, yaw offset ``delta``
-from its observed yaw" (``[x̂, ŷ, ψ̂ + δ]``, the Gymnasium environments' action),
+each plant of a list the command "stay over the observed cell, the yaw offset
+``delta`` away from the observed yaw" (``[x̂, ŷ, ψ̂ + δ]``, the environments' action),
 advances it by one controller period and reads what an agent observes, all in one
 compiled call that releases the GIL (:func:`step_averaged` or :func:`step_resolved`
 for the phase-averaged or the resolved cell): the kernel's ~140 argument arrays are
@@ -122,58 +122,49 @@ def _end(S, spec, A, R, RS, consts: FloatArray, e0: float, reached: bool, row: F
 
 
 @njit(entry=True, cache=True, error_model="numpy", nogil=True)
-def step_averaged(items, which: np.ndarray, delta: FloatArray, consts: FloatArray,
+def step_averaged(items: List, which: np.ndarray, delta: FloatArray, consts: FloatArray,
                   rows: FloatArray, status: np.ndarray) -> None:
     """Step the plants ``items[which[k]]`` (phase-averaged cells) by one period with
     the yaw offsets ``delta[which[k]]`` and read them into ``rows[which[k]]``.
 
-    ``items``: each plant's ``closed_loop_averaged.advance`` arguments less the
-    target; ``consts`` (n, :data:`N_CONSTS`); ``status[i]``: 0 stepped, 1 the plant
+    ``items``: each plant's pair of its loop's kernel arguments less the target
+    (``ClosedLoop.arguments``, forwarded as they are) and, by name, what the command
+    and the read need (``(state, spec, arm, rig, rig_state)``); ``consts`` (n,
+    :data:`N_CONSTS`); ``status[i]``: 0 stepped, 1 the plant
     was done (not stepped), 2 the command was not finite (not stepped), 3 the output
     buffer filled before the period's end. Releases the GIL.
     """
     for k in range(which.shape[0]):
         i = which[k]
-        (S, every, H, m, steps, spec, spec_end, P, Hm, W, A, N, R, RS, out, rig_out,
-         X) = items[i]
+        args, (S, spec, A, R, RS) = items[i]
         status[i] = _begin(S, RS, consts[i], delta[i])
         if status[i]:
             continue
         e0 = drawn_energy(S.acc)
-        _, reached = closed_loop_averaged.advance(S, _target(S, consts[i]), every, H, m,
-                                                  steps, spec, spec_end, P, Hm, W, A, N, R,
-                                                  RS, out, rig_out, X)
+        _, reached = closed_loop_averaged.advance(args[0], _target(S, consts[i]), *args[1:])
         _end(S, spec, A, R, RS, consts[i], e0, reached, rows[i], status, i)
 
 
 @njit(entry=True, cache=True, error_model="numpy", nogil=True)
-def step_resolved(items, which: np.ndarray, delta: FloatArray, consts: FloatArray,
+def step_resolved(items: List, which: np.ndarray, delta: FloatArray, consts: FloatArray,
                   rows: FloatArray, status: np.ndarray) -> None:
     """:func:`step_averaged` for resolved cells (``closed_loop.advance``'s items)."""
     for k in range(which.shape[0]):
         i = which[k]
-        (S, every, H, m, phase0, spec, spec_end, P, ws, A, N, Nw, R, RS, out,
-         rig_out) = items[i]
+        args, (S, spec, A, R, RS) = items[i]
         status[i] = _begin(S, RS, consts[i], delta[i])
         if status[i]:
             continue
         e0 = drawn_energy(S.acc)
-        _, reached = closed_loop.advance(S, _target(S, consts[i]), every, H, m, phase0,
-                                         spec, spec_end, P, ws, A, N, Nw, R, RS, out, rig_out)
+        _, reached = closed_loop.advance(args[0], _target(S, consts[i]), *args[1:])
         _end(S, spec, A, R, RS, consts[i], e0, reached, rows[i], status, i)
 
 
 @njit(entry=True, cache=True, error_model="numpy", nogil=True)
-def read_averaged(items, i: int, consts: FloatArray, row: FloatArray) -> None:
-    """Read plant ``items[i]`` (phase-averaged) into ``row`` (energy 0: no period)."""
-    (S, _, _, _, _, spec, _, _, _, _, A, _, R, RS, _, _, _) = items[i]
-    _read(S, spec, A, R, RS, consts, 0.0, row)
-
-
-@njit(entry=True, cache=True, error_model="numpy", nogil=True)
-def read_resolved(items, i: int, consts: FloatArray, row: FloatArray) -> None:
-    """:func:`read_averaged` for a resolved cell's item."""
-    (S, _, _, _, _, spec, _, _, _, A, _, _, R, RS, _, _) = items[i]
+def read_plant(items: List, i: int, consts: FloatArray, row: FloatArray) -> None:
+    """Read plant ``items[i]`` (either kernel's item) into ``row`` (energy 0: no
+    period)."""
+    _, (S, spec, A, R, RS) = items[i]
     _read(S, spec, A, R, RS, consts, 0.0, row)
 
 
@@ -195,8 +186,8 @@ def agent_outcomes(rows: FloatArray, path: bool, low: np.ndarray, high: np.ndarr
     float32, clipped to ``[low, high]``), with ``e = ψ_ref − ψ̂`` and ``last`` the wrapped
     reference (Steer-v0) or the guidance's cross-track distance (``path``:
     PathFollow-v0); the cost terms ``w_θ e² T``, ``w_p d² T``, ``w_E max(E, 0)``
-    (``weights`` ``[w_θ, w_p, w_E]``, ``T`` the period, ``d`` the magnet's distance
-    from the observed cell, or with ``path`` the true cross-track distance; ``E`` the
+    (``weights`` ``[w_θ, w_p, w_E]``, ``T`` the period, ``d`` the distance of the
+    magnet to the observed cell, or with ``path`` the true cross-track distance; ``E`` the
     period's energy) and the reward, minus their sum; ``ended``: terminated (the cell
     lost, or with ``path`` the path complete) and truncated (the run done otherwise).
     """
@@ -283,7 +274,9 @@ class PlantBatch:
             self._averaged = averaged
         elif averaged != self._averaged:
             raise ValueError("a plant batch holds plants of one cell model")
-        item = (plant.loop, *plant._fixed_args)
+        loop = plant._closed_loop
+        item = ((plant.loop, *plant._fixed_args),
+                (loop.state, loop.spec, plant.arm, loop.rig, loop.rig_state))
         if self._items is None:
             self._items = _new_items(item)
         elif i < len(self._items):
@@ -297,8 +290,7 @@ class PlantBatch:
     def read(self, i: int) -> np.ndarray:
         """Read plant ``i`` now (its row of :attr:`rows`, energy 0; the reference is
         evaluated, as :meth:`Plant.reference` does)."""
-        kernel = read_averaged if self._averaged else read_resolved
-        kernel(self._items, i, self.consts[i], self.rows[i])
+        read_plant(self._items, i, self.consts[i], self.rows[i])
         return self.rows[i]
 
     def step(self, which: np.ndarray, delta: np.ndarray) -> None:
