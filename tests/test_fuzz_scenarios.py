@@ -162,5 +162,9 @@ def test_closed_loop_scenarios_are_refused_or_run_clean(case):
 @given(CLOSED_LOOP_CASES)
 # was 72 A within 3 ms (the limit moved into the yaw joint and drove it)
 @example(("paper-i", {"arm.magnet.direction": [0.0, 1.0, 0.0], "initial.yaw": 1.0}))
+# a heading error of 5e-307 rad commanded a subnormal PWM on-time, whose exact step
+# overflowed (ZeroDivisionError / a non-finite state; physics.motor.NEGLIGIBLE_STEP)
+@example(("paper-i", {"arm.limits.damping_ratio": 1.0, "arm.limits.lead_angle": 0.0,
+                      "simulation.dt": 0.0001, "initial.yaw": 5.251857044318139e-307}))
 def test_closed_loop_scenarios_with_joint_limits_are_refused_or_run_clean(case):
     _check(*case)

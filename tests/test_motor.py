@@ -297,3 +297,20 @@ def test_energy_balance_over_pwm_switching():
     assert abs(x[1]) > 0.01  # the joint did move
     assert e_in == pytest.approx(e_joule_ref + stored, rel=1e-10)
     assert e_diss == pytest.approx(e_joule_ref, rel=1e-10)
+
+
+@pytest.mark.parametrize("dt", [0.0, 5e-324, 1e-310, 0.9e-300])
+def test_a_subnormal_step_keeps_the_state_finite(dt):
+    """A PWM on-time of a duty ~1e-307 (a heading error of 5e-307 rad, found by the
+    scenario fuzz) is a subnormal piece: its exact step's scaling 1/dt overflowed and
+    the matrix exponential of an infinite matrix left the state NaN (JIT) or raised
+    (Python). Below NEGLIGIBLE_STEP the state holds, as it does to rounding."""
+    Gt, Gb = joint_gains(REVOLUTE, K_T, K_B, GEAR, KAPPA)
+    M = joint_inertia(REVOLUTE, I3Z, J_ROTOR, GEAR, KAPPA)
+    x0 = np.array([0.1, -0.3, 0.7])
+    out, (charge, energy_in, dissipated) = _propagate(x0, V_SUPPLY, dt, M, Gt, Gb, R_M, L_M)
+    np.testing.assert_array_equal(out, x0)
+    assert (charge, energy_in, dissipated) == (0.0, 0.0, 0.0)
+    # just above it the step is the exact one (finite, and the state moves by ~dt f)
+    out, _ = _propagate(x0, V_SUPPLY, 1e-290, M, Gt, Gb, R_M, L_M)
+    assert np.all(np.isfinite(out))

@@ -106,6 +106,13 @@ def ppr_mass_diagonal(m1: float, m2: float, m3: float, I3z: float) -> tuple[floa
     return m1 + m2 + m3, m2 + m3, I3z
 
 
+NEGLIGIBLE_STEP = 1e-300
+"""The shortest step :func:`joint_propagate` takes, s: below it the state holds (to
+rounding it does: ``dt`` times any finite rate vanishes beside the state), and the
+exact step's scaling ``1/dt`` would overflow for a subnormal ``dt`` (a PWM on-time of a
+duty ~1e-307, which a heading error of that size commands)."""
+
+
 @njit(cache=True)
 def joint_propagate(x: FloatArray, V: float, dt: float, M_eff: float, G_t: float, G_b: float,
                     R: float, L: float, k_lim: float, b_lim: float, q_anchor: float,
@@ -119,7 +126,7 @@ def joint_propagate(x: FloatArray, V: float, dt: float, M_eff: float, G_t: float
     V : float
         Terminal voltage, held constant over the step, V.
     dt : float
-        Step, s (``dt >= 0``).
+        Step, s (``dt >= 0``; below :data:`NEGLIGIBLE_STEP` the state is kept).
     M_eff, G_t, G_b, R, L : float
         Effective inertia, torque and back-EMF gains (``joint_gains``), winding
         resistance (Ohm, > 0) and inductance (H, > 0).
@@ -165,7 +172,7 @@ def joint_propagate(x: FloatArray, V: float, dt: float, M_eff: float, G_t: float
     q0 = x[0]
     v0 = x[1]
     i0 = x[2]
-    if dt == 0.0:
+    if dt < NEGLIGIBLE_STEP:  # zero, or a subnormal piece whose 1/dt would overflow
         out3[0] = q0
         out3[1] = v0
         out3[2] = i0
