@@ -10,7 +10,11 @@ alternate the two (the machine may be shared: its load drifts within minutes), a
 each figure is the best of its rounds; the load average is printed with them.
 
     python benchmarks/bench_vector_env.py [--envs 8] [--seconds 10] [--threads 0]
-        [--repeats 1]
+        [--repeats 1] [--bursts 0]
+
+``--bursts K`` measures only the two vector envs, both live in one process and stepped
+in K alternating bursts within ``--seconds`` each (the fairest "same run" ratio on a
+machine whose speed drifts).
 """
 
 import argparse
@@ -58,6 +62,42 @@ def vector_rate(envs: int, seconds: float, threads: int, cell_model: str = "reso
     return rate
 
 
+def interleaved_rates(envs: int, seconds: float, threads: int, bursts: int) -> tuple:
+    """Steps per second of the resolved and the fast vector env, both live in this
+    process, stepped in ``bursts`` alternating bursts of ``seconds / bursts`` each (the
+    machine's speed drifts within minutes: alternating every fraction of a second
+    gives both the same machine); their totals and the median of the bursts' ratios."""
+    models = ("resolved", "phase-averaged")
+    vecs = {}
+    for model in models:
+        vec = gym.make_vec("mtbsim/Steer-v0", num_envs=envs,
+                           vectorization_mode="vector_entry_point", threads=threads,
+                           cell_model=model)
+        vec.action_space.seed(0)
+        vec.reset(seed=0)
+        vec.step(vec.action_space.sample())
+        vecs[model] = vec
+    steps = {m: 0 for m in models}
+    elapsed = {m: 0.0 for m in models}
+    ratios = []
+    for _ in range(bursts):
+        rate = {}
+        for model in models:
+            vec, n, start = vecs[model], 0, time.perf_counter()
+            while time.perf_counter() - start < seconds / bursts:
+                vec.step(vec.action_space.sample())
+                n += envs
+            dt = time.perf_counter() - start
+            steps[model] += n
+            elapsed[model] += dt
+            rate[model] = n / dt
+        ratios.append(rate["phase-averaged"] / rate["resolved"])
+    for vec in vecs.values():
+        vec.close()
+    totals = {m: steps[m] / elapsed[m] for m in models}
+    return totals["resolved"], totals["phase-averaged"], sorted(ratios)[len(ratios) // 2]
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--envs", type=int, default=8)
@@ -65,9 +105,19 @@ def main() -> None:
     p.add_argument("--threads", type=int, default=0, help="0: every core")
     p.add_argument("--repeats", type=int, default=1,
                    help="rounds alternating the plants (best of them)")
+    p.add_argument("--bursts", type=int, default=0,
+                   help="instead: the two vector envs alone, in this many alternating "
+                        "bursts (within --seconds each)")
     a = p.parse_args()
     cores = len(os.sched_getaffinity(0))
     print(f"load average before: {os.getloadavg()[0]:.2f} ({cores} cores)")
+    if a.bursts:
+        resolved, fast, median = interleaved_rates(a.envs, a.seconds, a.threads, a.bursts)
+        print(f"{a.envs} envs, {a.bursts} alternating bursts: resolved vector {resolved:.0f}"
+              f" steps/s, fast vector {fast:.0f} steps/s, {fast / resolved:.2f}x (median of "
+              f"the bursts' ratios {median:.2f}x)")
+        print(f"load average after: {os.getloadavg()[0]:.2f}")
+        return
     models = ("resolved", "phase-averaged")
     single = {m: 0.0 for m in models}
     rates = {m: 0.0 for m in models}

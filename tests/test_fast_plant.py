@@ -241,3 +241,28 @@ def test_the_loop_without_reference_counting_is_the_counted_loop_bit_for_bit():
     for k in kept:  # in place: no value returned at all
         tree = ast.parse(textwrap.dedent(inspect.getsource(k.py_func)))
         assert not [r for r in ast.walk(tree) if isinstance(r, ast.Return) and r.value], k
+
+
+def test_a_reset_keeps_the_cells_phase_averaged_table_and_hashes_nothing(monkeypatch):
+    """An environment's reset compiled its scenario again and hashed the cell's whole
+    table (~2 ms of a ~4 ms reset) to find its phase-averaged table, since each plant of
+    a vector env holds its own arrays; the plant now keeps the table with its cell."""
+    import hashlib
+
+    from mtbsim.app.run.plant import Plant
+
+    scenario = load_scenario("paper-i", **{"simulation.duration": 0.02, **FAST})
+    plant = Plant(scenario)
+    hydro = plant.system.averaged.hydro
+    Plant(scenario)  # a second plant (a vector env's next one): arrays of its own
+    calls = []
+    real = hashlib.blake2b
+    monkeypatch.setattr(hashlib, "blake2b", lambda *a, **k: calls.append(1) or real(*a, **k))
+    plant.scenario = scenario.with_overrides(**{"initial.yaw": 0.4})
+    assert plant.system.averaged.hydro is hydro and calls == []
+    fresh = Plant(scenario.with_overrides(**{"initial.yaw": 0.4}))
+    np.testing.assert_array_equal(plant.system.averaged.hydro.table,
+                                  fresh.system.averaged.hydro.table)
+    calls.clear()
+    plant.scenario = scenario.with_overrides(**{"swimmer.tail_rate": 600.0})  # a new cell
+    assert calls  # its table looked up again, not taken from the last cell

@@ -144,6 +144,23 @@ def test_a_masked_reset_resets_those_environments_only_as_gymnasium_does():
         SteerVectorEnv(2, overrides=SHORT).reset(options={"reset_mask": np.array([1, 0])})
 
 
+def test_a_vector_reset_leaves_no_env_with_a_stale_batch():
+    """A vector env's reset of environment i reset its plant and refreshed both the
+    env's own batch of one and the vector's batch (~0.3 ms twice); now only the
+    vector's: the env's own is dropped, so stepping that env alone asks for its reset
+    instead of stepping arrays its plant no longer has."""
+    vec = SteerVectorEnv(2, overrides=SHORT)
+    obs, _ = vec.reset(seed=3)
+    env = vec.envs[1]
+    assert env._batch is None
+    with pytest.raises(RuntimeError, match=r"call reset\(\) before step\(\)"):
+        env.step(np.zeros(1, np.float32))
+    fresh = gym.make("mtbsim/Steer-v0", overrides=SHORT)
+    np.testing.assert_array_equal(obs[1], fresh.reset(seed=4)[0])  # seed + i
+    np.testing.assert_array_equal(env.reset(seed=4)[0], obs[1])
+    env.step(np.zeros(1, np.float32))  # its own batch again
+
+
 def test_a_cold_kernel_cache_is_announced_once_for_all_the_plants(monkeypatch, caplog):
     import logging
 

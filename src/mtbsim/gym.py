@@ -183,7 +183,18 @@ class SteerEnv(gym.Env):
 
     def reset(self, *, seed: int | None = None,
               options: dict | None = None) -> tuple[NDArray[np.float32], dict]:
+        info = self._restart(seed)
+        self._batch = PlantBatch([self.plant])
+        rows = self._batch.rows
+        self._batch.read(0)
+        return self._outcomes(rows[0:1])[0][0], info
+
+    def _restart(self, seed: int | None) -> dict:
+        """:meth:`reset` up to the plant's reset, and its ``info``: the plant's arrays
+        are new, so the batch that steps it must take them again (its ``refresh``);
+        this environment's own batch is dropped until :meth:`reset` makes it again."""
         super().reset(seed=seed)
+        self._batch = None
         initial = self.scenario.initial
         yaw = initial.yaw + self.np_random.uniform(-self.yaw_spread, self.yaw_spread)
         noise_seed = int(self.np_random.integers(2**31 - 1))
@@ -198,13 +209,7 @@ class SteerEnv(gym.Env):
             info["varied"] = drawn
         self.plant.scenario = scenario.with_overrides(**{"initial.yaw": float(yaw)})
         self.plant.reset(seed=noise_seed)
-        if self._batch is None:
-            self._batch = PlantBatch([self.plant])
-        else:
-            self._batch.refresh(0)
-        rows = self._batch.rows
-        self._batch.read(0)
-        return self._outcomes(rows[0:1])[0][0], {"time": self.plant.time, **info}
+        return {"time": self.plant.time, **info}
 
     def _drawn_scenario(self, drawn: dict) -> tuple:
         """The scenario and cell size factor of the values ``drawn`` for ``vary``'s keys

@@ -151,20 +151,31 @@ class PlantVectorEnv(VectorEnv):
                              f"({self.num_envs},), got {mask!r}")
 
         def reset_one(i, s):
-            return self.envs[i].reset(seed=s, options=options) if mask[i] else None
+            return self.envs[i]._restart(s) if mask[i] else None
 
         results = self._map(reset_one, seed)
-        infos = {}
-        for i, result in enumerate(results):
-            if result is not None:
-                self._obs[i] = result[0]
-                infos = self._add_info(infos, result[1], i)
-                if self._batch is not None:
-                    self._batch.refresh(i)
-        if self._batch is None and all(env._batch is not None for env in self.envs):
+        if self._batch is None and all(env.plant.loop is not None for env in self.envs):
             self._batch = PlantBatch([env.plant for env in self.envs])
+        infos = {}
+        for i, info in enumerate(results):
+            if info is not None:
+                self._obs[i] = self._first_obs(i)
+                infos = self._add_info(infos, info, i)
         self._autoreset[mask] = False
         return self._obs.copy(), infos
+
+    def _first_obs(self, i: int) -> NDArray[np.float32]:
+        """Environment ``i``'s observation after its reset (its plant's arrays taken
+        again), as its own :meth:`~mtbsim.gym.SteerEnv.reset` returns it; before every
+        environment has been reset once, from its own batch of one."""
+        if self._batch is None:
+            env = self.envs[i]
+            env._batch = batch = PlantBatch([env.plant])
+            row = batch.read(0)
+        else:
+            self._batch.refresh(i)
+            row = self._batch.read(i)
+        return self.envs[0]._outcomes(row[None, :])[0][0]
 
     def step(self, actions: ArrayLike) -> tuple[NDArray[np.float32], NDArray[np.float64],
                                                 NDArray[np.bool_], NDArray[np.bool_], dict]:
@@ -216,10 +227,10 @@ class PlantVectorEnv(VectorEnv):
         return self._obs.copy(), rewards, ended, cut, infos
 
     def _reset_env(self, i: int) -> tuple:
-        """Reset environment ``i`` (its own seed stream) and take its plant's arrays."""
-        result = self.envs[i].reset()
-        self._batch.refresh(i)
-        return result
+        """Reset environment ``i`` (its own seed stream) and take its plant's arrays:
+        its observation and info."""
+        info = self.envs[i]._restart(None)
+        return self._first_obs(i), info
 
     def _step_plants(self, which: np.ndarray, delta: np.ndarray) -> None:
         """Step the plants ``which`` one period: their contiguous shares on the

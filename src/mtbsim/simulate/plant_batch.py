@@ -27,7 +27,7 @@ from numba.typed import List
 from mtbsim.control.commands import CTRL_MAGNET, CommandError
 from mtbsim.control.guidance import G_CROSS
 from mtbsim.control.reference import reference_eval
-from mtbsim.physics.jit import njit
+from mtbsim.physics.jit import njit, without_refcounts
 from mtbsim.physics.typing import FloatArray
 from mtbsim.simulate import closed_loop, closed_loop_averaged
 from mtbsim.simulate.accumulators import RIG_COMPLETE_TIME, RIG_LOST, drawn_energy
@@ -121,6 +121,41 @@ def _end(S, spec, A, R, RS, consts: FloatArray, e0: float, reached: bool, row: F
     _read(S, spec, A, R, RS, consts, drawn_energy(S.acc) - e0, row)
 
 
+@njit(cache=True, error_model="numpy")
+def _averaged_period(item: tuple, consts: FloatArray, delta: float, row: FloatArray,
+                     status: np.ndarray, i: int) -> None:
+    """One period of plant ``i`` (a phase-averaged cell's ``item``, see
+    :func:`step_averaged`): its status, its period, its read into ``row``."""
+    args, (S, spec, A, R, RS) = item
+    status[i] = _begin(S, RS, consts, delta)
+    if status[i]:
+        return
+    e0 = drawn_energy(S.acc)
+    _, reached = closed_loop_averaged.advance(args[0], _target(S, consts), *args[1:])
+    _end(S, spec, A, R, RS, consts, e0, reached, row, status, i)
+
+
+@njit(cache=True, error_model="numpy")
+def _resolved_period(item: tuple, consts: FloatArray, delta: float, row: FloatArray,
+                     status: np.ndarray, i: int) -> None:
+    """:func:`_averaged_period` for a resolved cell (``closed_loop.advance``'s item)."""
+    args, (S, spec, A, R, RS) = item
+    status[i] = _begin(S, RS, consts, delta)
+    if status[i]:
+        return
+    e0 = drawn_energy(S.acc)
+    _, reached = closed_loop.advance(args[0], _target(S, consts), *args[1:])
+    _end(S, spec, A, R, RS, consts, e0, reached, row, status, i)
+
+
+averaged_period = without_refcounts(_averaged_period)
+resolved_period = without_refcounts(_resolved_period)
+"""The periods compiled without numba's reference counting (``physics.jit.
+without_refcounts``; the same results, bit for bit): a plant's ~200 arrays, each read
+through its named tuples, were counted at every period (~2 µs of the ~75 µs of the
+fast plant's period). The loops themselves are already without it."""
+
+
 @njit(entry=True, cache=True, error_model="numpy", nogil=True)
 def step_averaged(items: List, which: np.ndarray, delta: FloatArray, consts: FloatArray,
                   rows: FloatArray, status: np.ndarray) -> None:
@@ -136,13 +171,7 @@ def step_averaged(items: List, which: np.ndarray, delta: FloatArray, consts: Flo
     """
     for k in range(which.shape[0]):
         i = which[k]
-        args, (S, spec, A, R, RS) = items[i]
-        status[i] = _begin(S, RS, consts[i], delta[i])
-        if status[i]:
-            continue
-        e0 = drawn_energy(S.acc)
-        _, reached = closed_loop_averaged.advance(args[0], _target(S, consts[i]), *args[1:])
-        _end(S, spec, A, R, RS, consts[i], e0, reached, rows[i], status, i)
+        averaged_period(items[i], consts[i], delta[i], rows[i], status, i)
 
 
 @njit(entry=True, cache=True, error_model="numpy", nogil=True)
@@ -151,13 +180,7 @@ def step_resolved(items: List, which: np.ndarray, delta: FloatArray, consts: Flo
     """:func:`step_averaged` for resolved cells (``closed_loop.advance``'s items)."""
     for k in range(which.shape[0]):
         i = which[k]
-        args, (S, spec, A, R, RS) = items[i]
-        status[i] = _begin(S, RS, consts[i], delta[i])
-        if status[i]:
-            continue
-        e0 = drawn_energy(S.acc)
-        _, reached = closed_loop.advance(args[0], _target(S, consts[i]), *args[1:])
-        _end(S, spec, A, R, RS, consts[i], e0, reached, rows[i], status, i)
+        resolved_period(items[i], consts[i], delta[i], rows[i], status, i)
 
 
 @njit(entry=True, cache=True, error_model="numpy", nogil=True)

@@ -275,7 +275,8 @@ def _measure(scenario: Scenario, P: SwimmerConsts, A: ArmConsts, joints: np.ndar
 def compile_system(scenario: Scenario, *, seed: int | None = None,
                    swimmer: SwimmerConsts | None = None,
                    initial: Initial | None = None,
-                   start: StartMeasure | None = None) -> SwimmerSystem | ClosedLoopSystem:
+                   start: StartMeasure | None = None,
+                   mean_hydro: MeanHydro | None = None) -> SwimmerSystem | ClosedLoopSystem:
     """Pack ``scenario`` into the record of its mode, a :class:`SwimmerSystem` or a
     :class:`ClosedLoopSystem`; the packing evaluates nothing.
 
@@ -294,6 +295,10 @@ def compile_system(scenario: Scenario, *, seed: int | None = None,
         Closed loop: the start measured by :func:`measure_start` (for the same
         ``swimmer`` and ``initial``); without it that step runs first, on the swimmer
         and arm packed here.
+    mean_hydro : MeanHydro, optional
+        ``swimmer.model = "phase-averaged"``: the phase-averaged table of this
+        ``swimmer`` (the ``averaged.hydro`` of a system compiled before for it, as a
+        plant's reset has), instead of finding or making it again.
 
     Raises
     ------
@@ -313,7 +318,7 @@ def compile_system(scenario: Scenario, *, seed: int | None = None,
         noise=make_noise(scenario.noise.thermal, scenario.fluid.temperature, UNKEYED, P),
         envelope=make_envelope(scenario.swimmer, scenario.wall, scenario.hydro.model),
         thermal=bool(scenario.noise.thermal),
-        averaged=(averaged_swimmer(scenario, P, every)
+        averaged=(averaged_swimmer(scenario, P, every, mean_hydro)
                   if scenario.swimmer.model == "phase-averaged" else None))
     if scenario.mode != "closed-loop":
         return SwimmerSystem(**common, field=make_field_spec(scenario.field))
@@ -339,12 +344,14 @@ def compile_system(scenario: Scenario, *, seed: int | None = None,
         operating_point=point)
 
 
-def averaged_swimmer(scenario: Scenario, P: SwimmerConsts, every: int) -> AveragedCell:
+def averaged_swimmer(scenario: Scenario, P: SwimmerConsts, every: int,
+                     hydro: MeanHydro | None = None) -> AveragedCell:
     """The phase-averaged cell of a :class:`System` (``swimmer.model =
-    "phase-averaged"``): its table and its step, the largest number of swimmer steps
-    within ``swimmer.averaged_dt`` that divides the output decimation ``every``."""
+    "phase-averaged"``): its table (``hydro``, the table of ``P`` made before, or
+    found or made here) and its step, the largest number of swimmer steps within
+    ``swimmer.averaged_dt`` that divides the output decimation ``every``."""
     steps = averaged_step_count(scenario.swimmer.averaged_dt, scenario.simulation.dt, every)
-    return AveragedCell(hydro=_mean_hydro(P), steps=steps)
+    return AveragedCell(hydro=_mean_hydro(P) if hydro is None else hydro, steps=steps)
 
 
 def averaged_step_count(averaged_dt: float, dt: float, every: int) -> int:

@@ -60,10 +60,12 @@ class Plant(_Plant):
                self.size_factor)
         cached = getattr(self, "_cell", None)
         if cached is not None and cached[0] == key:
-            swimmer = cached[1]
+            swimmer, hydro = cached[1], cached[2]
         else:
             swimmer = P = swimmer_consts(scenario)
             if self.size_factor != 1.0:  # a population's cell: every length scaled
                 swimmer = cell_consts(P, P.moment, P.tail_rate, self.size_factor)
-            self._cell = (key, swimmer)
-        self.system = compile_system(scenario, swimmer=swimmer)
+            hydro = None
+        self.system = compile_system(scenario, swimmer=swimmer, mean_hydro=hydro)
+        averaged = self.system.averaged
+        self._cell = (key, swimmer, None if averaged is None else averaged.hydro)
