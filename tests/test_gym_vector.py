@@ -174,3 +174,42 @@ def test_a_cold_kernel_cache_is_announced_once_for_all_the_plants(monkeypatch, c
     with caplog.at_level(logging.WARNING, logger="mtbsim"):
         logging.getLogger("mtbsim").warning("after")  # the filter is gone
     assert caplog.records[-1].getMessage() == "after"
+
+
+def test_a_helper_threads_exception_reaches_the_caller_and_the_threads_end():
+    """The pool's futures were replaced by a lock pair per helper thread: its
+    exception must still reach the step's caller, the next step must run, and the
+    threads must end with the environment (close, or garbage collection)."""
+    import gc
+
+    from mtbsim.gym_vector import _Helper, _run_shares
+
+    helpers = [_Helper()]
+    ran = []
+
+    def fail():
+        raise ZeroDivisionError("in the helper")
+
+    with pytest.raises(ZeroDivisionError, match="in the helper"):
+        _run_shares(helpers, [lambda: ran.append(0), fail])
+    _run_shares(helpers, [lambda: ran.append(1), lambda: ran.append(2)])
+    assert sorted(ran) == [0, 1, 2]
+    helpers[0].stop()
+    helpers[0]._thread.join(5)
+    assert not helpers[0]._thread.is_alive()
+
+    vec = SteerVectorEnv(3, overrides=SHORT, threads=2)
+    vec.reset(seed=1)
+    threads = [h._thread for h in vec._helpers]
+    assert threads and all(t.is_alive() for t in threads)
+    vec.close()
+    for t in threads:
+        t.join(5)
+    assert not any(t.is_alive() for t in threads)
+    vec = SteerVectorEnv(3, overrides=SHORT, threads=2)
+    threads = [h._thread for h in vec._helpers]
+    del vec
+    gc.collect()
+    for t in threads:
+        t.join(5)
+    assert not any(t.is_alive() for t in threads)

@@ -26,8 +26,9 @@ returns the reset observation, the final one in ``info["final_obs"]`` and
 import itertools
 import logging
 import os
-from collections.abc import Iterator
-from concurrent.futures import ThreadPoolExecutor, wait
+import threading
+import weakref
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from typing import Any
 
@@ -52,6 +53,75 @@ from mtbsim.simulate.plant_batch import (
 )
 
 __all__ = ["PathFollowVectorEnv", "PlantVectorEnv", "SteerVectorEnv"]
+
+
+class _Helper:
+    """A thread that runs one piece of work at a time when told to: two locks hand the
+    work over and back (a pool's futures and queues cost ~20 µs more per handover, at
+    every step of the environments)."""
+
+    def __init__(self) -> None:
+        self._go, self._done = threading.Lock(), threading.Lock()
+        self._go.acquire()
+        self._done.acquire()
+        self._work: Callable[[], None] | None = None
+        self._error: BaseException | None = None
+        self._thread = threading.Thread(target=self._serve, name="mtbsim-vector-helper",
+                                        daemon=True)
+        self._thread.start()
+
+    def _serve(self) -> None:
+        while True:
+            self._go.acquire()
+            if self._work is None:
+                return
+            try:
+                self._work()
+            except BaseException as exc:  # re-raised by join() in the caller
+                self._error = exc
+            self._done.release()
+
+    def start(self, work: Callable[[], None]) -> None:
+        """Run ``work()`` on the thread (the last work joined)."""
+        self._work = work
+        self._go.release()
+
+    def join(self) -> None:
+        """Wait for the work started last; raise its exception."""
+        self._done.acquire()
+        error, self._error = self._error, None
+        if error is not None:
+            raise error
+
+    def stop(self) -> None:
+        """Let the thread end (no work running; it is not waited for)."""
+        self._work = None
+        self._go.release()
+
+
+def _stop_helpers(helpers: list[_Helper]) -> None:
+    for helper in helpers:
+        helper.stop()
+
+
+def _run_shares(helpers: list[_Helper], works: list[Callable[[], None]]) -> None:
+    """``works[0]()`` on the calling thread and ``works[k]()`` on ``helpers[k - 1]`` at
+    once; returns when all have ended, raising the first exception."""
+    started = []
+    try:
+        for helper, work in zip(helpers, works[1:], strict=False):
+            helper.start(work)
+            started.append(helper)
+        works[0]()
+    finally:  # no helper still steps a plant once this returns or raises
+        errors = []
+        for helper in started:
+            try:
+                helper.join()
+            except BaseException as exc:
+                errors.append(exc)
+    if errors:
+        raise errors[0]
 
 
 class PlantVectorEnv(VectorEnv):
@@ -101,7 +171,9 @@ class PlantVectorEnv(VectorEnv):
         self.action_space = batch_space(first.action_space, self.num_envs)
         self.threads = min(threads or len(os.sched_getaffinity(0)), self.num_envs)
         # the calling thread is one of the threads
-        self._pool = ThreadPoolExecutor(self.threads - 1) if self.threads > 1 else None
+        self._helpers = [_Helper() for _ in range(self.threads - 1)]
+        # the threads end with the environment: on close(), or when it is collected
+        self._stop = weakref.finalize(self, _stop_helpers, self._helpers)
         self._autoreset = np.zeros(self.num_envs, dtype=bool)
         self._obs = np.zeros(self.observation_space.shape, self.observation_space.dtype)
         self._all = np.arange(self.num_envs)
@@ -122,16 +194,7 @@ class PlantVectorEnv(VectorEnv):
             while (i := next(taken)) < self.num_envs:
                 results[i] = work(i, items[i])
 
-        if self._pool is None:
-            drain()
-            return results
-        helpers = [self._pool.submit(drain) for _ in range(self.threads - 1)]
-        try:
-            drain()
-        finally:  # no helper still steps a plant once this returns or raises
-            wait(helpers)
-        for helper in helpers:
-            helper.result()  # raises a helper's exception
+        _run_shares(self._helpers, [drain] * self.threads)
         return results
 
     def reset(self, *, seed: int | list[int | None] | None = None,
@@ -235,18 +298,14 @@ class PlantVectorEnv(VectorEnv):
     def _step_plants(self, which: np.ndarray, delta: np.ndarray) -> None:
         """Step the plants ``which`` one period: their contiguous shares on the
         threads (each share one compiled call that releases the GIL)."""
-        if self._pool is None or len(which) < 2:
+        if not self._helpers or len(which) < 2:
             self._batch.step(which, delta)
             return
         shares = self._shares if which is self._all else \
             np.array_split(which, min(self.threads, len(which)))
-        helpers = [self._pool.submit(self._batch.step, share, delta) for share in shares[1:]]
-        try:
-            self._batch.step(shares[0], delta)
-        finally:  # no helper still steps a plant once this returns or raises
-            wait(helpers)
-        for helper in helpers:
-            helper.result()
+        step = self._batch.step
+        _run_shares(self._helpers, [lambda share=share: step(share, delta)
+                                    for share in shares])
 
     def _infos(self, rows: np.ndarray, delta: np.ndarray, terms: np.ndarray) -> dict:
         """The infos of a step where every environment stepped, as
@@ -286,9 +345,8 @@ class PlantVectorEnv(VectorEnv):
 
     def close_extras(self, **kwargs: Any) -> None:
         """Stop the threads."""
-        if self._pool is not None:
-            self._pool.shutdown()
-            self._pool = None
+        self._stop()
+        self._helpers = []
 
 
 @contextmanager
