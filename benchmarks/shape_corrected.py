@@ -2,10 +2,10 @@
 poses of ``benchmarks/shape_random.py`` against their stored reference.
 
 A corrected table needs the new shape's reference at every coarse node
-(:mod:`mtbsim.physics.hydro.shape_correction`, ~100 solves); at one pose only the
+(:mod:`mtbsim.physics.hydro.shape_correction`, 541 solves); at one pose only the
 coarse nodes that the table's interpolation there reads matter (those bracketing
 the fine nodes of its bicubic stencil in ``(ln d, theta)``), so ``--solve`` solves
-only those per wall sample (about 6 nodes of 3 angles; ~40 min on 2 busy cores) and
+only those per wall sample (about 9 nodes of 6 angles; ~30 min on 2 busy cores) and
 stores them with each shape's free-space solve in ``tests/data/shape_coarse.npz``;
 the other coarse nodes, which cannot change the sample's value, keep the carried
 excess. ``--report`` (default) builds each sample's corrected table from them (the

@@ -117,8 +117,8 @@ def test_the_stored_coarse_nodes_are_what_each_pose_reads():
         assert sorted(map(tuple, node[sample == i])) == sorted(want)
 
 
-MEDIAN_SPEED = 0.006
-WITHIN = 0.7
+MEDIAN_SPEED = 0.003
+WITHIN = 0.95
 
 
 def test_corrected_random_shapes_stay_within_the_documented_error():

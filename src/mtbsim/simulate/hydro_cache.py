@@ -191,7 +191,7 @@ def build_table(geometry: dict, resolution: int, workers: int = 2,
         workers = 1
     minutes = len(jobs) * N_PSI * SECONDS_PER_NODE / max(workers, 1) / 60.0
     hint = ("; this shape is within the transfer's envelope: hydro.new_shape = "
-            "\"transfer\" gives its table in about a minute, \"carry\" in seconds "
+            "\"transfer\" gives its table in a minute or two, \"carry\" in seconds "
             "(their errors: docs/validation.md)"
             if transfer_source(geometry, resolution) is not None else "")
     logger.warning("mtbsim: a new cell shape: building its hydrodynamic table once for "
@@ -279,7 +279,7 @@ def free_record(geometry: dict, resolution: int) -> np.ndarray:
 TRANSFER_VERSION = 1
 """Version of the transfer (its weights and method), in the cached file's name with
 :data:`TRANSFER_MODE`: a change of either is a new file, never a stale table."""
-CORRECTION_VERSION = 1
+CORRECTION_VERSION = 2
 """Version of the coarse-node correction (:mod:`.hydro_correction`), in the name of a
 corrected table's cached file."""
 

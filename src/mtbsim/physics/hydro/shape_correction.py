@@ -4,7 +4,7 @@ coarse nodes (``hydro.new_shape = "transfer"``, :mod:`.shape_transfer`).
 The transfer (:mod:`.shape_transfer`) carries the shipped shapes' normalised wall
 excess ``E_c`` to a new shape unchanged; near the wall that is off by ~10-100 %
 (docs/validation.md). Here the new shape's own reference is solved at the coarse
-nodes :data:`COARSE_GAPS` x :data:`COARSE_PITCHES` x :data:`COARSE_PSI` (162 solves,
+nodes :data:`COARSE_GAPS` x :data:`COARSE_PITCHES` x :data:`COARSE_PSI` (540 solves,
 and one in free space, at the table's resolution, not extrapolated), and the carried
 excess is corrected by the difference at those nodes,
 
@@ -17,9 +17,10 @@ the corrected table is the extrapolated source plus the unextrapolated change of
 shape). The correction is interpolated to every node of the new table in the
 *relative* form ``r_ij = delta_ij / sqrt(c_i c_j)`` (``c`` the carried excess's
 diagonal; for ``dp`` the column of the tail's own rotation, index 3), bilinear in
-``(ln d, theta)`` over the coarse nodes and held beyond them, trigonometric in
-``psi`` (the three coarse angles carry harmonics 0 and 1), and multiplied back by
-``sqrt(c_i c_j)`` there: the wall's excess grows steeply towards the wall, its
+``(ln d, theta)`` over the coarse nodes and held beyond them, at each of the ``N_PSI``
+angles (three angles by harmonics 0 and 1, the first version, met every tolerance at
+77 of 100 random near-wall samples, all six at 90, docs/validation.md), and multiplied
+back by ``sqrt(c_i c_j)`` there: the wall's excess grows steeply towards the wall, its
 relative change with shape does not. The result is projected back to positive
 semidefinite where it strays (:func:`.shape_transfer.project_excess`). Plain NumPy.
 """
@@ -31,11 +32,13 @@ from mtbsim.physics.typing import FloatArray
 
 COARSE_GAPS = (0.12, 0.32, 0.8, 2.0, 5.0, 16.0)
 """Clearances of the correction's nodes, in units of ``b`` (nodes of the table)."""
-COARSE_PITCHES = (-np.pi / 2, -1.0, -0.6, -0.2, 0.0, 0.2, 0.6, 1.0, np.pi / 2)
+COARSE_PITCHES = (-np.pi / 2, -1.25, -1.0, -0.6, -0.35, -0.2, -0.1, 0.0, 0.1, 0.2, 0.35, 0.6,
+                  1.0, 1.25, np.pi / 2)
 """Pitches of the correction's nodes, rad (nodes of the table)."""
-COARSE_PSI = (0, 2, 4)
+COARSE_PSI = tuple(range(N_PSI))
 """Tail-frame angles of the correction's nodes: indices of the table's ``N_PSI``
-angles ``2 pi j / N_PSI``."""
+angles ``2 pi j / N_PSI`` (all of them; :func:`_psi_interpolate` also takes three
+equally spaced ones, harmonics 0 and 1)."""
 DIAG = np.array([i * (i + 1) // 2 + i for i in range(6)])
 """Positions of the diagonal of ``dK_t`` in a record's lower triangle."""
 
