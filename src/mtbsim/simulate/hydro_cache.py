@@ -191,7 +191,7 @@ def build_table(geometry: dict, resolution: int, workers: int = 2,
         workers = 1
     minutes = len(jobs) * N_PSI * SECONDS_PER_NODE / max(workers, 1) / 60.0
     hint = ("; this shape is within the transfer's envelope: hydro.new_shape = "
-            "\"transfer\" gives its table in a minute or two, \"carry\" in seconds "
+            "\"transfer\" gives its table in a few minutes, \"carry\" in seconds "
             "(their errors: docs/validation.md)"
             if transfer_source(geometry, resolution) is not None else "")
     logger.warning("mtbsim: a new cell shape: building its hydrodynamic table once for "
