@@ -140,7 +140,7 @@ def test_corrected_random_shapes_stay_within_the_documented_error():
 @pytest.mark.parametrize(("tail", "hinted"), [(5.5e-6, True), (20e-6, False)])
 def test_a_build_within_the_envelope_names_the_faster_ways(tail, hinted, monkeypatch, caplog):
     """The 11-30 min build's announcement says, for a shape the transfer can take,
-    that ``transfer`` and ``carry`` give it in a minute or seconds; not outside."""
+    that ``transfer`` and ``carry`` give it in minutes or seconds; not outside."""
     from mtbsim import load_scenario
 
     class Stop(Exception):
