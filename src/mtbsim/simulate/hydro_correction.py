@@ -25,9 +25,10 @@ from mtbsim.physics.hydro.stokeslet_swimmer import swimmer_problem
 
 logger = logging.getLogger(__name__)
 
-SECONDS_PER_SOLVE = 0.5
+SECONDS_PER_SOLVE = 0.25
 """Cost, s, of one unextrapolated reference solve at resolution 6 on one core of the
-2-core development machine (measured at load 7; for the announced time)."""
+2-core development machine, for the announced time: 0.15 s idle (541 solves in 41.6 s
+on 2 processes, 2026-12-25), up to ~0.4 s under load."""
 
 
 def _solve(geometry: dict, resolution: int, clearance: float, pitch: float,
