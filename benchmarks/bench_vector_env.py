@@ -19,6 +19,7 @@ machine whose speed drifts).
 
 import argparse
 import os
+import statistics
 import time
 
 import gymnasium as gym
@@ -41,16 +42,23 @@ def single_rate(seconds: float, cell_model: str = "resolved") -> float:
     return steps / (time.perf_counter() - start)
 
 
-def vector_rate(envs: int, seconds: float, threads: int, cell_model: str = "resolved",
-                cpu: list | None = None) -> float:
-    """Environment steps per second of ``envs`` environments in one vector env; appends
-    the process's CPU time per environment step (µs, every thread) to ``cpu``."""
+def started_vector_env(envs: int, threads: int, cell_model: str):
+    """A seeded vector env of ``envs`` environments, reset and stepped once (its
+    compiled entry points loaded)."""
     vec = gym.make_vec("mtbsim/Steer-v0", num_envs=envs,
                        vectorization_mode="vector_entry_point", threads=threads,
                        cell_model=cell_model)
     vec.action_space.seed(0)
     vec.reset(seed=0)
     vec.step(vec.action_space.sample())
+    return vec
+
+
+def vector_rate(envs: int, seconds: float, threads: int, cell_model: str = "resolved",
+                cpu: list | None = None) -> float:
+    """Environment steps per second of ``envs`` environments in one vector env; appends
+    the process's CPU time per environment step (µs, every thread) to ``cpu``."""
+    vec = started_vector_env(envs, threads, cell_model)
     steps, start, cpu0 = 0, time.perf_counter(), time.process_time()
     while time.perf_counter() - start < seconds:
         vec.step(vec.action_space.sample())
@@ -68,15 +76,7 @@ def interleaved_rates(envs: int, seconds: float, threads: int, bursts: int) -> t
     machine's speed drifts within minutes: alternating every fraction of a second
     gives both the same machine); their totals and the median of the bursts' ratios."""
     models = ("resolved", "phase-averaged")
-    vecs = {}
-    for model in models:
-        vec = gym.make_vec("mtbsim/Steer-v0", num_envs=envs,
-                           vectorization_mode="vector_entry_point", threads=threads,
-                           cell_model=model)
-        vec.action_space.seed(0)
-        vec.reset(seed=0)
-        vec.step(vec.action_space.sample())
-        vecs[model] = vec
+    vecs = {model: started_vector_env(envs, threads, model) for model in models}
     steps = {m: 0 for m in models}
     elapsed = {m: 0.0 for m in models}
     ratios = []
@@ -95,7 +95,7 @@ def interleaved_rates(envs: int, seconds: float, threads: int, bursts: int) -> t
     for vec in vecs.values():
         vec.close()
     totals = {m: steps[m] / elapsed[m] for m in models}
-    return totals["resolved"], totals["phase-averaged"], sorted(ratios)[len(ratios) // 2]
+    return totals["resolved"], totals["phase-averaged"], statistics.median(ratios)
 
 
 def main() -> None:
