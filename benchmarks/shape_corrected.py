@@ -2,10 +2,11 @@
 poses of ``benchmarks/shape_random.py`` against their stored reference.
 
 A corrected table needs the new shape's reference at every coarse node
-(:mod:`mtbsim.physics.hydro.shape_correction`, 541 solves); at one pose only the
-coarse nodes that the table's interpolation there reads matter (those bracketing
-the fine nodes of its bicubic stencil in ``(ln d, theta)``), so ``--solve`` solves
-only those per wall sample (about 9 nodes of 6 angles; ~30 min on 2 busy cores) and
+(:mod:`mtbsim.physics.hydro.shape_correction`, 541 samples, each extrapolated from the
+resolutions 4 and 6); at one pose only the coarse nodes that the table's interpolation
+there reads matter (those bracketing the fine nodes of its bicubic stencil in
+``(ln d, theta)``), so ``--solve`` solves only those per wall sample (about 9 nodes of
+6 angles; ~15 min on 2 cores) and
 stores them with each shape's free-space solve in ``tests/data/shape_coarse.npz``;
 the other coarse nodes, which cannot change the sample's value, keep the carried
 excess. ``--report`` (default) builds each sample's corrected table from them (the
@@ -16,6 +17,7 @@ docs/validation.md; ``--none`` the uncorrected transfer (``carry``) beside it.
 import argparse
 import sys
 import time
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -69,19 +71,25 @@ def geometry(data, i):
     return cache.geometry_of(scenario_of(data["shape"][i], True).swimmer)
 
 
-def solve(path=OUT):
+def solve(path=OUT, workers=2):
     data = load()
-    rows, nodes, samples, frees = [], [], [], []
-    for i in np.nonzero(data["wall"])[0]:
+    wall = np.nonzero(data["wall"])[0]
+    rows, nodes, frees, jobs = [], [], [], []
+    for i in wall:
         g = geometry(data, i)
-        frees.append(_job((g, 6, np.inf, 0.0))[0])
+        frees.append((g, 6, np.inf, 0.0))
         for a, k in needed_nodes(g, data["clearance"][i] / g["b"], data["pitch"][i]):
             rows.append(i)
             nodes.append((a, k))
-            samples.append(_job((g, 6, COARSE_GAPS[a], COARSE_PITCHES[k])))
-        print(i, len(rows), flush=True)
+            jobs.append((g, 6, COARSE_GAPS[a], COARSE_PITCHES[k]))
+    t0 = time.perf_counter()
+    with ProcessPoolExecutor(max_workers=workers) as pool:
+        samples = list(pool.map(_job, jobs, chunksize=4))
+        frees = [f[0] for f in pool.map(_job, frees)]
+    print(f"solved {len(jobs)} nodes of {len(wall)} samples in "
+          f"{time.perf_counter() - t0:.0f} s", flush=True)
     np.savez(path, sample=np.array(rows), node=np.array(nodes), samples=np.array(samples),
-             free_sample=np.nonzero(data["wall"])[0], free=np.array(frees))
+             free_sample=wall, free=np.array(frees))
 
 
 def corrected_table(data, coarse, i, correct=True):
@@ -94,7 +102,7 @@ def corrected_table(data, coarse, i, correct=True):
                   for w, s, _ in sources)
     if correct:
         cc = sum(w * excess_at(s.table, s.log_gaps, s.pitches) for w, s, _ in sources)
-        old = sum(w * normalised_coarse(g0, *shipped_coarse(cache.table_key(g0, 6)))
+        old = sum(w * normalised_coarse(g0, *shipped_coarse(cache.table_key(g0, 6), 6))
                   for w, _, g0 in sources)
         free = coarse["free"][np.nonzero(coarse["free_sample"] == i)[0][0]]
         delta = np.zeros_like(cc)

@@ -59,19 +59,53 @@ def test_the_correction_is_exact_at_a_coarse_node_and_nothing_without_one():
 def test_the_shipped_coarse_samples_are_the_reference():
     """One node of each shipped shape re-solved (a second): the files cannot drift."""
     for g in cache.shipped_geometries().values():
-        samples, _free = shipped_coarse(cache.table_key(g, 6))
+        samples, _free = shipped_coarse(cache.table_key(g, 6), 6)
         assert samples.shape == (len(COARSE_GAPS), len(COARSE_PITCHES), len(COARSE_PSI), 42)
         a, k = 1, 4
         np.testing.assert_allclose(_job((g, 6, COARSE_GAPS[a], COARSE_PITCHES[k])),
                                    samples[a, k], rtol=1e-9, atol=0.0)
     np.testing.assert_allclose(_job((MSR1, 6, np.inf, 0.0))[0],
-                               shipped_coarse(cache.table_key(MSR1, 6))[1], rtol=1e-9)
+                               shipped_coarse(cache.table_key(MSR1, 6), 6)[1], rtol=1e-9)
+
+
+def test_richardson_removes_an_error_of_the_convergence_order():
+    """``X_n = X + c n^-p`` at two resolutions: the extrapolation is ``X`` exactly;
+    a coarse sample is the extrapolation of the two solves (issue 30: at a thin
+    filament the resolution-6 excess alone was 3 % off in speed, sample 117)."""
+    from mtbsim.physics.hydro.stokeslet_swimmer import CONVERGENCE_ORDER, richardson
+    from mtbsim.simulate.hydro_correction import coarse_resolutions
+
+    rng = np.random.default_rng(3)
+    x, c = rng.normal(size=(2, 42))
+    n1, n2 = coarse_resolutions(6)
+    assert (n1, n2) == (4, 6)
+    got = richardson(x + c * n1**-CONVERGENCE_ORDER, x + c * n2**-CONVERGENCE_ORDER, n1, n2)
+    np.testing.assert_allclose(got, x, rtol=1e-12, atol=1e-12)
+
+
+def test_stale_shipped_coarse_samples_are_refused_not_silently_carried(tmp_path,
+                                                                     monkeypatch):
+    """A coarse file of other resolutions is not read, and ``transfer`` without the
+    shipped coarse samples is a clear error (it used to write the uncorrected carry
+    under the corrected table's name)."""
+    from mtbsim import load_scenario
+    from mtbsim.simulate import hydro_correction
+
+    assert shipped_coarse(cache.table_key(MSR1, 6), 8) is None
+    monkeypatch.setenv("MTBSIM_CACHE_DIR", str(tmp_path))
+    monkeypatch.setattr(hydro_correction, "shipped_coarse", lambda key, resolution: None)
+    monkeypatch.setattr(hydro_correction, "coarse_samples", lambda *a, **k: pytest.fail())
+    sc = load_scenario("msr1-wall", **{"swimmer.tail_length": 5.5e-6,
+                                       "hydro.new_shape": "transfer"})
+    with pytest.raises(cache.HydroTableError, match=r"coarse\.npz .*\"carry\""):
+        cache.hydro_table_for(sc.hydro, sc.swimmer)
+    assert not list(tmp_path.glob("*corrected*"))
 
 
 def test_a_shipped_shape_gets_no_correction():
     """At a shipped shape the new and the shipped coarse excess are the same: the
     correction vanishes, so the corrected table is the shipped one's carried self."""
-    samples, free = shipped_coarse(cache.table_key(MSR1, 6))
+    samples, free = shipped_coarse(cache.table_key(MSR1, 6), 6)
     x = normalised_coarse(MSR1, samples, free)
     src = cache._shipped(MSR1, 6)
     cc = excess_at(src.table, src.log_gaps, src.pitches)
@@ -92,7 +126,7 @@ def test_a_corrected_new_shape_is_built_once_and_cached(tmp_path, monkeypatch):
 
     def counted(geometry, resolution, workers=2):
         passes.append(geometry)
-        samples, free = shipped_coarse(cache.table_key(MSR1, 6))
+        samples, free = shipped_coarse(cache.table_key(MSR1, 6), 6)
         return samples, free
 
     monkeypatch.setattr(hydro_correction, "coarse_samples", counted)
@@ -117,19 +151,20 @@ def test_the_stored_coarse_nodes_are_what_each_pose_reads():
         assert sorted(map(tuple, node[sample == i])) == sorted(want)
 
 
-MEDIAN_SPEED = 0.003
-WITHIN = 0.95
+MEDIAN_SPEED = 0.002
+WITHIN = 1.0
 
 
 def test_corrected_random_shapes_stay_within_the_documented_error():
-    """The corrected transfer at the first 50 stored wall samples (all 100:
-    ``benchmarks/shape_corrected.py``, docs/validation.md): the share within all
-    tolerances and the median speed error (the uncorrected carry: 19 of 100, 6 %),
-    so a change that makes the correction worse fails here."""
+    """The corrected transfer at all 100 stored wall samples
+    (``benchmarks/shape_corrected.py``, docs/validation.md): every one within all
+    tolerances and the median speed error (the uncorrected carry: 19 of 100, 6 %;
+    the resolution-6 correction before the extrapolated one: 98, 0.13 %), so a change
+    that makes the correction worse fails here."""
     data = load()
     with np.load(OUT) as f:
         coarse = {k: f[k] for k in f.files}
-    wall = np.nonzero(data["wall"])[0][:50]
+    wall = np.nonzero(data["wall"])[0]
     ref, cal = velocities(data, coarse, wall)
     ok = within(ref, cal).all(axis=1)
     print("within", ok.sum(), "median speed", np.median(np.abs(cal[:, 0] / ref[:, 0] - 1)))

@@ -37,9 +37,10 @@ class Hydro(Record):
     reference (exact) and the wall's excess carried from the shipped shapes
     (docs/model.md); near the wall a rough model (speed median 3.8 %, worst ~100 %
     off at random shapes, docs/validation.md). ``transfer``: the carried table
-    corrected by the shape's own reference at 90 coarse wall nodes (541 solves, 42 s idle to
-    3.5 min loaded on a 2-core machine, once per shape, cached; 98 of 100 random near-wall samples
-    within every tolerance, docs/validation.md). Outside the envelope
+    corrected by the shape's own reference at 90 coarse wall nodes (541 samples, each
+    extrapolated from resolutions 4 and 6: about a minute idle on a 2-core machine, once
+    per shape, cached; 100 of 100 random near-wall samples within every tolerance,
+    docs/validation.md). Outside the envelope
     both build the table as for ``build``."""
 
     @field_validator("resolution")

@@ -279,7 +279,7 @@ def free_record(geometry: dict, resolution: int) -> np.ndarray:
 TRANSFER_VERSION = 1
 """Version of the transfer (its weights and method), in the cached file's name with
 :data:`TRANSFER_MODE`: a change of either is a new file, never a stale table."""
-CORRECTION_VERSION = 2
+CORRECTION_VERSION = 3
 """Version of the coarse-node correction (:mod:`.hydro_correction`), in the name of a
 corrected table's cached file."""
 
@@ -291,10 +291,10 @@ def _transfer_path(geometry: dict, resolution: int, correct: bool = False) -> Pa
 
 
 def _correction(geometry: dict, resolution: int, sources: list,
-                workers: int) -> tuple[np.ndarray, np.ndarray] | None:
+                workers: int) -> tuple[np.ndarray, np.ndarray]:
     """``(carried, delta)`` at the coarse nodes (:mod:`.hydro_correction`): the
-    new shape's unextrapolated reference solved there, the shipped shapes' read; None
-    where a shipped shape's coarse samples are missing."""
+    new shape's extrapolated reference solved there, the shipped shapes' read (an
+    error where one is missing or stale)."""
     from mtbsim.physics.hydro.shape_correction import excess_at
     from mtbsim.simulate.hydro_correction import (
         coarse_samples,
@@ -302,9 +302,15 @@ def _correction(geometry: dict, resolution: int, sources: list,
         shipped_coarse,
     )
 
-    shipped = [shipped_coarse(table_key(g, resolution)) for _, _, g in sources]
-    if any(s is None for s in shipped):
-        return None
+    shipped = [shipped_coarse(table_key(g, resolution), resolution) for _, _, g in sources]
+    stale = [table_key(g, resolution) for (_, _, g), s in zip(sources, shipped, strict=True)
+             if s is None]
+    if stale:
+        raise HydroTableError(
+            f"hydro.new_shape = \"transfer\": the shipped coarse samples "
+            f"mtbsim/hydro_tables/{stale[0]}-coarse.npz are missing or are not those of "
+            f"this version (nodes and resolutions); reinstall mtbsim, or use "
+            f"\"carry\" or \"build\"")
     try:
         new = normalised_coarse(geometry, *coarse_samples(geometry, resolution, workers))
     except (np.linalg.LinAlgError, ValueError, FloatingPointError) as exc:
@@ -324,7 +330,7 @@ def transferred(geometry: dict, resolution: int, correct: bool = False,
     :func:`source_weights` mean of the shipped tables' (the transfer of
     :mod:`mtbsim.physics.hydro.shape_transfer`, :data:`TRANSFER_MODE`); ``correct``:
     corrected by the new shape's own reference at the coarse nodes
-    (:mod:`mtbsim.physics.hydro.shape_correction`; ~100 solves, tens of seconds on
+    (:mod:`mtbsim.physics.hydro.shape_correction`; 1082 solves, about a minute on
     ``workers`` processes)."""
     if transfer_source(geometry, resolution) is None:
         return None

@@ -4,24 +4,26 @@ coarse nodes (``hydro.new_shape = "transfer"``, :mod:`.shape_transfer`).
 The transfer (:mod:`.shape_transfer`) carries the shipped shapes' normalised wall
 excess ``E_c`` to a new shape unchanged; near the wall that is off by ~10-100 %
 (docs/validation.md). Here the new shape's own reference is solved at the coarse
-nodes :data:`COARSE_GAPS` x :data:`COARSE_PITCHES` x :data:`COARSE_PSI` (540 solves,
-and one in free space, at the table's resolution, not extrapolated), and the carried
-excess is corrected by the difference at those nodes,
+nodes :data:`COARSE_GAPS` x :data:`COARSE_PITCHES` x :data:`COARSE_PSI` (540
+samples, and one in free space, each extrapolated in the resolution from 4 and 6), and
+the carried excess is corrected by the difference at those nodes,
 
     delta(n) = X(g, n) - sum_s w_s X(g_s, n)
 
-(``X`` the excess of the unextrapolated reference, ``g_s`` the shipped shapes with
-the transfer's weights ``w_s``, whose ``X`` at the coarse nodes ships with the package:
-the resolution's own error largely cancels in the difference, so a coarse node of
-the corrected table is the extrapolated source plus the unextrapolated change of
-shape). The correction is interpolated to every node of the new table in the
-*relative* form ``r_ij = delta_ij / sqrt(c_i c_j)`` (``c`` the carried excess's
-diagonal; for ``dp`` the column of the tail's own rotation, index 3), bilinear in
-``(ln d, theta)`` over the coarse nodes and held beyond them, at each of the ``N_PSI``
-angles (three angles by harmonics 0 and 1, the first version, met every tolerance at
-77 of 100 random near-wall samples, all six at 90, docs/validation.md), and multiplied
-back by ``sqrt(c_i c_j)`` there: the wall's excess grows steeply towards the wall, its
-relative change with shape does not. The result is projected back to positive
+(``X`` the excess of the extrapolated reference, ``g_s`` the shipped shapes with the
+transfer's weights ``w_s``, whose ``X`` at the coarse nodes ships with the package, so a
+coarse node of the corrected table is the source's table plus the change of shape).
+The excess at resolution 6 alone did not do: its own error depends on the shape (at a
+thin filament the free speed at resolution 6 is 20 % below the extrapolated one) and did
+not cancel in the difference (98 of 100 random near-wall samples within every tolerance;
+extrapolated, 100, docs/validation.md). The correction is interpolated to every node of
+the new table in the *relative* form ``r_ij = delta_ij / sqrt(c_i c_j)`` (``c`` the
+carried excess's diagonal; for ``dp`` the column of the tail's own rotation, index 3),
+bilinear in ``(ln d, theta)`` over the coarse nodes and held beyond them, at each of the
+``N_PSI`` angles (three angles by harmonics 0 and 1, the first version, met every
+tolerance at 77 of 100 random near-wall samples, all six at 90, docs/validation.md), and
+multiplied back by ``sqrt(c_i c_j)`` there: the wall's excess grows steeply towards the
+wall, its relative change with shape does not. The result is projected back to positive
 semidefinite where it strays (:func:`.shape_transfer.project_excess`). Plain NumPy.
 """
 

@@ -162,9 +162,17 @@ def extrapolated_problem(a: float, b: float, helix_radius: float, pitch: float, 
                                         n, 2 * n, refined)
         out.append((0.5 * (K + K.T), prop))
     (K1, p1), (K2, p2) = out
-    n1, n2 = float(resolution), float(resolution + RESOLUTION_STEP)
-    c = n1**CONVERGENCE_ORDER / (n2**CONVERGENCE_ORDER - n1**CONVERGENCE_ORDER)
-    K = K2 + c * (K2 - K1)
+    n2 = resolution + RESOLUTION_STEP
+    K = richardson(K1, K2, resolution, n2)
     if np.any(np.linalg.eigvalsh(K) <= 0.0):
         return K2, p2
-    return K, p2 + c * (p2 - p1)
+    return K, richardson(p1, p2, resolution, n2)
+
+
+def richardson(coarse: FloatArray, fine: FloatArray, n1: int, n2: int) -> FloatArray:
+    """The Richardson extrapolation of a quantity solved at the resolutions ``n1 < n2``:
+    ``X = X_n2 + (X_n2 - X_n1) n1^p / (n2^p - n1^p)``, error ``~ n^-p``
+    (:data:`CONVERGENCE_ORDER`)."""
+    c = float(n1)**CONVERGENCE_ORDER / (float(n2)**CONVERGENCE_ORDER
+                                        - float(n1)**CONVERGENCE_ORDER)
+    return fine + c * (fine - coarse)
